@@ -1,0 +1,28 @@
+# The two commands a new user needs: `make demo` and `make test`.
+# Each sets up the environment first (deploy/bootstrap.sh is idempotent).
+VENV ?= .venv
+PY := $(VENV)/bin/python
+# Ray binds loopback only; W&B never tries to reach a server unless asked.
+export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
+export WANDB_MODE ?= offline
+export WANDB_SILENT := true
+
+.PHONY: setup demo test test-slow bench clean
+
+setup:
+	@COLMAR_VENV=$(VENV) bash deploy/bootstrap.sh
+
+demo: setup
+	$(PY) -m colmar demo $(ARGS)
+
+test: setup
+	$(PY) -m pytest $(ARGS)
+
+test-slow: setup
+	$(PY) -m pytest -m "slow" $(ARGS)
+
+bench: setup
+	$(PY) -m colmar bench sensing
+
+clean:
+	rm -rf runs demo-output .pytest_cache

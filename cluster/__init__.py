@@ -1,0 +1,1 @@
+"""Ray runtime for COLMAR: rollout-worker actors, learner, synchronized PPO loop."""

@@ -1,0 +1,3 @@
+from colmar.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,143 @@
+"""The `colmar` command line: one program, one subcommand per job.
+
+Imports of heavy libraries (Open3D, torch, Ray) happen inside each command so
+that `colmar --help` answers at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from colmar.errors import ColmarError
+
+EPILOG = """\
+scene specs (every command that takes --scene):
+  procedural:SEED[:rooms=N]   a generated multi-room scene
+  procedural-train:COUNT      the first COUNT scenes of the train split
+  procedural-eval:COUNT       the first COUNT scenes of the eval split
+  PATH[:up=AXIS][:scale=S]    a mesh file (PLY/OBJ/GLB), a Replica folder,
+                              a GLEAM-Bench root, or a folder of meshes
+
+examples:
+  colmar scenes info ../shared/scenes/living-room.ply --up-axis y
+  colmar scenes generate --seed 3 --out scene.ply
+  colmar bench sensing --scene ../shared/scenes/living-room.ply --up-axis y --json
+  colmar demo --out demo-output
+"""
+
+
+def _add_scene_flags(parser: argparse.ArgumentParser, positional: bool = False) -> None:
+    if positional:
+        parser.add_argument("scene", help="scene spec or path (see `colmar --help`)")
+    else:
+        parser.add_argument("--scene", default="procedural:0", help="scene spec (default: procedural:0)")
+    parser.add_argument("--up-axis", default=None, metavar="AXIS",
+                        help="up axis of a mesh file: x, y, z, -x, -y, -z (negative: --up-axis=-y)")
+    parser.add_argument("--scale", type=float, default=None, help="scale a mesh file to metres")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="colmar", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="COLMAR: cooperative multi-agent active 3D reconstruction.\n"
+                    "N camera agents explore an indoor scene and fuse depth into one shared TSDF map.",
+        epilog=EPILOG)
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    scenes = commands.add_parser("scenes", help="inspect and generate scenes")
+    scene_commands = scenes.add_subparsers(dest="scenes_command", metavar="ACTION", required=True)
+    info = scene_commands.add_parser("info", help="bounds, triangles, flight volume and GT samples of a scene")
+    _add_scene_flags(info, positional=True)
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+    info.set_defaults(handler=_scenes_info)
+    generate = scene_commands.add_parser("generate", help="write a procedural scene as a PLY mesh")
+    generate.add_argument("--seed", type=int, required=True)
+    generate.add_argument("--rooms", type=int, default=None, help="number of rooms (default: drawn from the seed, 2-8)")
+    generate.add_argument("--out", required=True, help="output .ply path")
+    generate.set_defaults(handler=_scenes_generate)
+
+    bench = commands.add_parser("bench", help="measure speed (prints a table; --json adds one JSON line)")
+    bench_commands = bench.add_subparsers(dest="bench_command", metavar="TARGET", required=True)
+    sensing = bench_commands.add_parser("sensing", help="per-frame ms of rendering, TSDF integrate/ray cast, occupancy")
+    _add_scene_flags(sensing)
+    sensing.add_argument("--resolution", type=int, default=64, help="square depth resolution (default 64)")
+    sensing.add_argument("--frames", type=int, default=60, help="frames measured (default 60)")
+    sensing.add_argument("--threads", type=int, default=1, help="CPU threads; 1 pins the process to one core")
+    sensing.add_argument("--json", action="store_true")
+    sensing.set_defaults(handler=_bench_sensing)
+
+    demo = commands.add_parser("demo", help="the main job at demo size; prints where its results are")
+    demo.add_argument("--out", default="demo-output", help="output folder (default: demo-output)")
+    demo.add_argument("--scene", default="procedural:1", help="scene spec (default: procedural:1)")
+    demo.set_defaults(handler=_demo)
+    return parser
+
+
+def _check_negative_axis_form(argv: list[str]) -> None:
+    # argparse reads "--up-axis -y" as a missing value followed by an unknown flag.
+    for flag, value in zip(argv, argv[1:]):
+        if flag == "--up-axis" and value.startswith("-"):
+            raise ColmarError(f"--up-axis {value}: write negative axes with '=', as --up-axis={value}")
+
+
+def _scenes_info(args) -> int:
+    from colmar.scenes.spec import parse_scene_spec
+
+    sources = parse_scene_spec(args.scene, args.up_axis, args.scale)
+    infos = [source.load().info() for source in sources]
+    if args.json:
+        print(json.dumps(infos[0] if len(infos) == 1 else infos))
+        return 0
+    for info in infos:
+        lo, hi = info["bounds"]
+        flight = info["flight_volume"]
+        print(f"{info['name']}: {info['triangles']:,} triangles, "
+              f"bounds {[round(v, 2) for v in lo]} .. {[round(v, 2) for v in hi]} m, "
+              f"flight volume {flight['cubic_metres']} m^3 ({flight['cells']:,} cells of {flight['cell_size']} m), "
+              f"{info['gt_samples']:,} GT samples")
+    return 0
+
+
+def _scenes_generate(args) -> int:
+    import trimesh
+
+    from colmar.scenes.procedural import generate_procedural_mesh
+
+    mesh = generate_procedural_mesh(args.seed, n_rooms=args.rooms)
+    with open(args.out, "wb") as handle:
+        handle.write(trimesh.exchange.ply.export_ply(mesh, encoding="binary"))
+    print(f"wrote {args.out}: {len(mesh.faces):,} triangles")
+    return 0
+
+
+def _bench_sensing(args) -> int:
+    from colmar.bench.sensing import run_sensing_benchmark
+
+    return run_sensing_benchmark(args)
+
+
+def _demo(args) -> int:
+    from colmar.demo import run_demo
+
+    return run_demo(args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser()
+    try:
+        _check_negative_axis_form(argv)
+        args = parser.parse_args(argv)
+        return args.handler(args)
+    except ColmarError as error:
+        print(f"colmar: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("colmar: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

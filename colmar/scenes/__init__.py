@@ -1,0 +1,1 @@
+"""Scenes: loaders, the procedural generator, flight volumes and GT samples."""

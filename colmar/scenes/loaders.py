@@ -1,0 +1,127 @@
+"""Mesh loaders: any file trimesh reads, Replica's mesh.ply and the GLEAM-Bench layout.
+
+Every loader returns a z-up, metric trimesh with per-vertex RGBA colours and the
+floor at z = 0, and turns library exceptions into a `SceneError` naming the file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from colmar.errors import SceneError
+
+UP_AXES = ("x", "-x", "y", "-y", "z", "-z")
+MESH_SUFFIXES = (".ply", ".obj", ".glb", ".gltf", ".off", ".stl")
+GLEAM_FOLDERS = ("obj", "gt", "urdf")
+GLEAM_SCALE = 0.01  # GLEAM-Bench meshes are in centimetres
+DEFAULT_GREY = np.array([180, 180, 180, 255], dtype=np.uint8)
+
+
+def normalize_up_axis(axis: str) -> str:
+    value = axis.strip().lower().lstrip("+")
+    if value not in UP_AXES:
+        raise SceneError(f"up axis {axis!r} is not one of {', '.join(UP_AXES)} (negative axes: --up-axis=-y)")
+    return value
+
+
+def up_axis_rotation(axis: str) -> np.ndarray:
+    """4x4 rotation taking the mesh's up axis to +z (a proper rotation, never a mirror)."""
+    axis = normalize_up_axis(axis)
+    up = np.zeros(3)
+    up["xyz".index(axis[-1])] = -1.0 if axis.startswith("-") else 1.0
+    return trimesh.geometry.align_vectors(up, [0.0, 0.0, 1.0])
+
+
+def read_mesh(path: str | Path) -> trimesh.Trimesh:
+    path = Path(path)
+    if not path.exists():
+        raise SceneError(f"{path}: no such file")
+    if path.is_dir():
+        raise SceneError(f"{path}: is a folder, not a mesh file")
+    try:
+        mesh = trimesh.load(path, force="mesh", process=False)
+    except Exception as error:  # trimesh raises many types for corrupt files
+        raise SceneError(f"{path}: cannot read mesh ({type(error).__name__}: {error})") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) == 0:
+        raise SceneError(f"{path}: mesh is empty (no triangles)")
+    if not np.isfinite(mesh.vertices).all():
+        raise SceneError(f"{path}: mesh has non-finite vertex coordinates")
+    return mesh
+
+
+def vertex_colors_of(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(V, 4) uint8 colours: vertex colours, else baked from texture/material, else grey."""
+    try:
+        visual = mesh.visual if mesh.visual.kind == "vertex" else mesh.visual.to_color()
+        colors = np.asarray(visual.vertex_colors, dtype=np.uint8)
+        if colors.shape == (len(mesh.vertices), 4):
+            return colors
+    except Exception:  # texture that cannot be baked: fall back to grey below
+        pass
+    return np.tile(DEFAULT_GREY, (len(mesh.vertices), 1))
+
+
+def normalize_mesh(mesh: trimesh.Trimesh, up_axis: str = "z", scale: float = 1.0,
+                   floor_to_zero: bool = True) -> trimesh.Trimesh:
+    """Scale to metres, rotate the up axis to +z and (unless the layout fixes it) lowest point to z = 0."""
+    if not scale > 0:
+        raise SceneError(f"scale must be positive, got {scale}")
+    colors = vertex_colors_of(mesh)
+    vertices = np.asarray(mesh.vertices, dtype=np.float64) * scale
+    rotation = up_axis_rotation(up_axis)[:3, :3]
+    vertices = vertices @ rotation.T
+    if floor_to_zero:
+        vertices[:, 2] -= vertices[:, 2].min()
+    return trimesh.Trimesh(vertices=vertices, faces=np.asarray(mesh.faces), vertex_colors=colors, process=False)
+
+
+def load_mesh_file(path: str | Path, up_axis: str = "z", scale: float = 1.0) -> trimesh.Trimesh:
+    return normalize_mesh(read_mesh(path), up_axis, scale)
+
+
+def replica_mesh_path(path: str | Path) -> Path:
+    path = Path(path)
+    return path / "mesh.ply" if path.is_dir() else path
+
+
+def is_replica_folder(path: Path) -> bool:
+    return path.is_dir() and (path / "mesh.ply").is_file()
+
+
+def is_gleam_root(path: Path) -> bool:
+    return path.is_dir() and all((path / name).is_dir() for name in GLEAM_FOLDERS)
+
+
+def gleam_scene_files(root: Path) -> list[Path]:
+    files = sorted(p for p in (root / "obj").iterdir() if p.suffix.lower() in MESH_SUFFIXES)
+    if not files:
+        raise SceneError(f"{root / 'obj'}: GLEAM-Bench folder holds no meshes")
+    return files
+
+
+def gleam_gt_points(obj_path: Path) -> np.ndarray | None:
+    """GT surface points of a GLEAM-Bench scene (gt/<name>.{ply,npy,npz,txt}) in metres, if present."""
+    gt_folder = obj_path.parent.parent / "gt"
+    for suffix in (".ply", ".npy", ".npz", ".txt", ".xyz"):
+        candidate = gt_folder / (obj_path.stem + suffix)
+        if candidate.is_file():
+            try:
+                if suffix == ".ply":
+                    points = np.asarray(trimesh.load(candidate, process=False).vertices)
+                elif suffix == ".npy":
+                    points = np.load(candidate, allow_pickle=False)
+                elif suffix == ".npz":
+                    with np.load(candidate, allow_pickle=False) as data:
+                        points = data[data.files[0]]
+                else:
+                    points = np.loadtxt(candidate)
+            except Exception as error:
+                raise SceneError(f"{candidate}: cannot read GT points ({type(error).__name__}: {error})") from None
+            points = np.asarray(points, dtype=np.float64)
+            if points.ndim != 2 or points.shape[1] < 3 or len(points) == 0:
+                raise SceneError(f"{candidate}: GT points must be an (N, 3) array, got shape {points.shape}")
+            return points[:, :3] * GLEAM_SCALE
+    return None

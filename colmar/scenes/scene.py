@@ -1,0 +1,134 @@
+"""A scene: a z-up metric triangle mesh with colours, its flight volume and GT surface samples."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import asdict, dataclass
+from functools import cached_property
+
+import numpy as np
+import trimesh
+from scipy import ndimage
+
+from colmar.errors import SceneError
+from colmar.mapping.occupancy import GridSpec
+from colmar.scenes.cache import cache_key, cached_arrays
+from colmar.sensing.renderer import MeshRenderer
+
+
+@dataclass(frozen=True)
+class SceneParams:
+    """How a mesh is turned into a simulation scene (all cached per mesh content)."""
+
+    agent_radius: float = 0.15
+    cell_size: float = 0.1
+    gt_samples_per_m2: float = 10_000.0  # one per cm^2
+    gt_max_samples: int = 200_000
+    gt_seed: int = 0
+
+
+class Scene:
+    """Everything about one environment that does not change during an episode."""
+
+    def __init__(self, name: str, mesh: trimesh.Trimesh, params: SceneParams = SceneParams(),
+                 gt_points: np.ndarray | None = None):
+        if len(mesh.faces) == 0:
+            raise SceneError(f"{name}: mesh has no triangles")
+        self.name = name
+        self.mesh = mesh
+        self.params = params
+        self.bounds = np.asarray(mesh.bounds, dtype=np.float64)
+        colors = mesh.visual.vertex_colors if mesh.visual.kind == "vertex" else None
+        if colors is None:
+            colors = np.full((len(mesh.vertices), 4), 180, dtype=np.uint8)
+        self.renderer = MeshRenderer(mesh.vertices, mesh.faces, colors)
+        self._given_gt_points = gt_points
+        self.grid = GridSpec.from_bounds(self.bounds[0], self.bounds[1], params.cell_size, padding=params.cell_size)
+        flight = self._flight_volume()
+        self.flight_mask: np.ndarray = flight["mask"]
+        if not self.flight_mask.any():
+            raise SceneError(
+                f"{name}: no free space to fly in (no indoor cell with clearance >= {params.agent_radius} m)")
+        z_cells = np.flatnonzero(self.flight_mask.any(axis=(0, 1)))
+        self.flight_band = (int(z_cells[0]), int(z_cells[-1]) + 1)  # z-index range [lo, hi)
+
+    @cached_property
+    def content_hash(self) -> str:
+        digest = hashlib.sha256()
+        digest.update(np.ascontiguousarray(self.mesh.vertices, dtype=np.float32).tobytes())
+        digest.update(np.ascontiguousarray(self.mesh.faces, dtype=np.int64).tobytes())
+        return digest.hexdigest()
+
+    def _cached(self, kind: str, extra: dict, compute):
+        return cached_arrays(cache_key(kind, self.content_hash, {**asdict(self.params), **extra}), compute)
+
+    def _flight_volume(self) -> dict[str, np.ndarray]:
+        def compute():
+            centers = self.grid.cell_centers().reshape(-1, 3)
+            clear = self.renderer.distance(centers) >= self.params.agent_radius
+            candidates = centers[clear]
+            up = np.tile([0.0, 0.0, 1.0], (len(candidates), 1))
+            # Indoors: geometry straight above and below (no sky, no space under a backdrop).
+            indoors = np.isfinite(self.renderer.first_hit(candidates, up)) & \
+                np.isfinite(self.renderer.first_hit(candidates, -up))
+            free = np.zeros(len(centers), dtype=bool)
+            free[np.flatnonzero(clear)[indoors]] = True
+            free = free.reshape(self.grid.shape)
+            labels, count = ndimage.label(free)  # 6-connectivity
+            if count == 0:
+                return {"mask": free}
+            sizes = np.bincount(labels.ravel())[1:]
+            return {"mask": labels == (1 + int(np.argmax(sizes)))}
+        return self._cached("flight", {}, compute)
+
+    @cached_property
+    def gt_points(self) -> np.ndarray:
+        """(M, 3) float64 ground-truth surface samples at the configured density (seeded)."""
+        if self._given_gt_points is not None:
+            return np.asarray(self._given_gt_points, dtype=np.float64)
+
+        def compute():
+            count = int(min(self.params.gt_max_samples, max(1000, self.mesh.area * self.params.gt_samples_per_m2)))
+            points, _ = trimesh.sample.sample_surface(self.mesh, count, seed=self.params.gt_seed)
+            return {"points": np.asarray(points, dtype=np.float64)}
+        return self._cached("gt", {}, compute)["points"]
+
+    def in_flight_volume(self, points: np.ndarray) -> np.ndarray:
+        flat = self.grid.flat_index(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+        inside = flat >= 0
+        result = np.zeros(len(flat), dtype=bool)
+        result[inside] = self.flight_mask.ravel()[flat[inside]]
+        return result
+
+    def clearance(self, points: np.ndarray) -> np.ndarray:
+        return self.renderer.distance(points)
+
+    def sample_start_poses(self, count: int, rng: np.random.Generator, min_separation: float = 0.5) -> np.ndarray:
+        """(count, 5) collision-free poses (x, y, z, yaw, pitch=0) in the flight volume, pairwise apart."""
+        cells = np.argwhere(self.flight_mask)
+        centers = self.grid.origin + (cells + 0.5) * self.grid.cell_size
+        chosen: list[np.ndarray] = []
+        for index in rng.permutation(len(centers)):
+            candidate = centers[index]
+            if all(np.linalg.norm(candidate - other) >= min_separation for other in chosen):
+                chosen.append(candidate)
+                if len(chosen) == count:
+                    break
+        if len(chosen) < count:
+            raise SceneError(f"{self.name}: cannot place {count} agents {min_separation} m apart in the flight volume")
+        yaws = rng.uniform(-np.pi, np.pi, size=count)
+        return np.column_stack([np.array(chosen), yaws, np.zeros(count)])
+
+    def info(self) -> dict:
+        cell_volume = self.grid.cell_size ** 3
+        return {
+            "name": self.name,
+            "triangles": int(len(self.mesh.faces)),
+            "bounds": self.bounds.tolist(),
+            "flight_volume": {
+                "cells": int(self.flight_mask.sum()),
+                "cell_size": self.grid.cell_size,
+                "cubic_metres": round(float(self.flight_mask.sum() * cell_volume), 3),
+            },
+            "gt_samples": int(len(self.gt_points)),
+        }

@@ -1,0 +1,65 @@
+"""Depth and RGB of a triangle mesh from pinhole cameras, by Open3D ray casting on the CPU.
+
+All cameras of one call are cast in a single `RaycastingScene.cast_rays`, which
+Open3D parallelises internally; per-camera calls would pay the dispatch cost N times.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+
+from colmar.geometry import PinholeCamera
+
+
+class MeshRenderer:
+    """Renders z-depth (metres, 0 = no hit within range) and vertex-colour RGB."""
+
+    def __init__(self, vertices: np.ndarray, triangles: np.ndarray, vertex_colors: np.ndarray):
+        self.vertices = np.ascontiguousarray(vertices, dtype=np.float32)
+        self.triangles = np.ascontiguousarray(triangles, dtype=np.uint32)
+        colors = np.asarray(vertex_colors)
+        # Interpolate in float [0, 1]; RGBA inputs drop alpha.
+        self.vertex_colors = (colors[:, :3].astype(np.float32) / 255.0) if colors.dtype == np.uint8 else colors[:, :3].astype(np.float32)
+        self.raycasting_scene = o3d.t.geometry.RaycastingScene()
+        self.raycasting_scene.add_triangles(o3d.core.Tensor(self.vertices), o3d.core.Tensor(self.triangles))
+
+    def rays(self, camera: PinholeCamera, extrinsics: np.ndarray) -> np.ndarray:
+        """(N, H, W, 6) float32 rays: camera centre and the unnormalised direction R^T K^-1 [u+.5, v+.5, 1]."""
+        extrinsics = np.asarray(extrinsics, dtype=np.float64).reshape(-1, 4, 4)
+        rotations, translations = extrinsics[:, :3, :3], extrinsics[:, :3, 3]
+        centers = -np.einsum("nji,nj->ni", rotations, translations)
+        directions = np.einsum("hwj,nji->nhwi", camera.pixel_rays(), rotations)
+        origins = np.broadcast_to(centers[:, None, None, :], directions.shape)
+        return np.concatenate([origins, directions], axis=-1).astype(np.float32)
+
+    def render(self, camera: PinholeCamera, extrinsics: np.ndarray, with_color: bool = True):
+        """Depth (N, H, W) float32 and, if asked, RGB (N, H, W, 3) uint8; black where nothing is hit."""
+        rays = self.rays(camera, extrinsics)
+        hits = self.raycasting_scene.cast_rays(o3d.core.Tensor(rays))
+        depth = hits["t_hit"].numpy()
+        valid = np.isfinite(depth) & (depth <= camera.max_range)
+        depth = np.where(valid, depth, 0.0).astype(np.float32)
+        if not with_color:
+            return depth, None
+        return depth, self._shade(hits, valid)
+
+    def _shade(self, hits, valid: np.ndarray) -> np.ndarray:
+        # Open3D's primitive_uvs (u, v) weight vertices 1 and 2; vertex 0 gets 1 - u - v.
+        triangle_ids = np.where(valid, hits["primitive_ids"].numpy(), 0).astype(np.int64)
+        uv = hits["primitive_uvs"].numpy()
+        corners = self.triangles[triangle_ids]
+        weights = np.stack([1.0 - uv[..., 0] - uv[..., 1], uv[..., 0], uv[..., 1]], axis=-1)
+        rgb = np.einsum("...k,...kc->...c", weights, self.vertex_colors[corners])
+        rgb = np.where(valid[..., None], rgb, 0.0)
+        return np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Unsigned distance (M,) from each point to the mesh surface."""
+        query = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3))
+        return self.raycasting_scene.compute_distance(query).numpy()
+
+    def first_hit(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """Ray parameter t (M,) of the first hit along origin + t*direction, inf where none."""
+        rays = np.concatenate([origins, directions], axis=-1).astype(np.float32).reshape(-1, 6)
+        return self.raycasting_scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()

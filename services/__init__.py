@@ -1,0 +1,1 @@
+"""COLMAR's asynchronous evaluation service (3DGS and metrics jobs on Ray)."""

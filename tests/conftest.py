@@ -1,0 +1,43 @@
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+os.environ.setdefault("WANDB_MODE", "offline")
+
+SHARED_SCENES = Path(__file__).resolve().parents[1].parent / "shared" / "scenes"
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _isolated_cache(tmp_path_factory):
+    # Tests never read or write the user's ~/.cache/colmar.
+    os.environ["COLMAR_CACHE_DIR"] = str(tmp_path_factory.mktemp("colmar-cache"))
+
+
+def shared_scene(name: str) -> Path:
+    path = SHARED_SCENES / name
+    if not path.is_file():
+        pytest.skip(f"{path} not found: ../shared/scenes is only beside the project's own checkout")
+    return path
+
+
+def box_room(size=(6.0, 5.0, 3.0), center=(0.0, 0.0, 1.5), obstacle: bool = False) -> trimesh.Trimesh:
+    """A closed box room seen from inside, each wall its own vertices and colour (z-up, metres)."""
+    room = trimesh.creation.box(extents=size)
+    room.apply_translation(center)
+    parts = []
+    palette = np.array([[200, 40, 40], [40, 200, 40], [40, 40, 200], [200, 200, 40], [200, 40, 200], [40, 200, 200]])
+    sides = [np.flatnonzero(np.abs(room.face_normals @ axis - 1) < 1e-6) for axis in np.vstack([np.eye(3), -np.eye(3)])]
+    for index, side in enumerate(sides):
+        part = room.submesh([side], append=True)
+        part.visual.vertex_colors = np.append(palette[index], 255)
+        parts.append(part)
+    if obstacle:
+        block = trimesh.creation.box(extents=(0.8, 0.8, 1.0))
+        block.apply_translation((1.5, 1.0, 0.5))
+        block.visual.vertex_colors = [120, 120, 120, 255]
+        parts.append(block)
+    return trimesh.util.concatenate(parts)

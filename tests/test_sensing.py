@@ -1,0 +1,78 @@
+import numpy as np
+import trimesh
+
+from colmar.geometry import PinholeCamera, Pose, backproject, extrinsic_matrix, extrinsic_matrices
+from colmar.sensing import MeshRenderer
+from tests.conftest import box_room
+
+
+def analytic_box_depth(camera: PinholeCamera, pose: Pose, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """z-depth from inside an axis-aligned box, by ray/plane intersection (independent of Open3D)."""
+    extrinsic = extrinsic_matrix(pose)
+    directions = camera.pixel_rays() @ extrinsic[:3, :3]  # z = 1 in the camera frame
+    origin = pose.position
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_far = np.maximum((lo - origin) / directions, (hi - origin) / directions)
+    return t_far.min(axis=-1)
+
+
+def test_box_room_depth_matches_analytic_within_1mm():
+    mesh = box_room()
+    renderer = MeshRenderer(mesh.vertices, mesh.faces, mesh.visual.vertex_colors)
+    camera = PinholeCamera(64, 48, 90.0, 20.0)
+    lo, hi = mesh.bounds
+    for pose in [Pose(0.0, 0.0, 1.5, 0.0, 0.0), Pose(1.0, -0.5, 1.0, 0.7, 0.3), Pose(-2.0, 1.0, 2.0, -2.5, -0.6)]:
+        depth, _ = renderer.render(camera, extrinsic_matrix(pose)[None])
+        expected = analytic_box_depth(camera, pose, lo, hi)
+        assert depth.shape == (1, 48, 64)
+        assert np.abs(depth[0] - expected).max() < 1e-3
+
+
+def test_depth_beyond_max_range_is_invalid():
+    mesh = box_room()
+    renderer = MeshRenderer(mesh.vertices, mesh.faces, mesh.visual.vertex_colors)
+    camera = PinholeCamera(32, 32, 20.0, 2.0)
+    depth, _ = renderer.render(camera, extrinsic_matrix(Pose(-2.5, 0.0, 1.5, 0.0))[None])
+    assert (depth == 0).all()  # the facing wall is 5.5 m away, beyond the 2 m range
+
+
+def test_rgb_is_barycentric_interpolation_of_vertex_colours():
+    triangle = trimesh.Trimesh(vertices=[[2.0, -1.5, -1.0], [2.0, 1.5, -1.0], [2.0, 0.0, 2.0]], faces=[[0, 1, 2]],
+                               vertex_colors=[[255, 0, 0, 255], [0, 255, 0, 255], [0, 0, 255, 255]], process=False)
+    renderer = MeshRenderer(triangle.vertices, triangle.faces, triangle.visual.vertex_colors)
+    camera = PinholeCamera(48, 48, 90.0, 8.0)
+    extrinsic = extrinsic_matrix(Pose(0.0, 0.0, 0.0, 0.0))
+    depth, rgb = renderer.render(camera, extrinsic[None])
+    valid = depth[0] > 0
+    assert valid.sum() > 200
+    points = backproject(depth[0], camera, extrinsic)
+    barycentric = trimesh.triangles.points_to_barycentric(np.repeat(triangle.triangles, len(points), 0), points)
+    expected = barycentric @ np.array([[255, 0, 0], [0, 255, 0], [0, 0, 255]], dtype=float)
+    assert np.abs(rgb[0][valid].astype(float) - expected).max() <= 1.0
+    assert (rgb[0][~valid] == 0).all()
+
+
+def test_per_wall_colours_and_batched_cameras():
+    mesh = box_room()
+    renderer = MeshRenderer(mesh.vertices, mesh.faces, mesh.visual.vertex_colors)
+    camera = PinholeCamera(16, 16, 30.0, 10.0)
+    poses = np.array([[0, 0, 1.5, 0, 0], [0, 0, 1.5, np.pi, 0], [0, 0, 1.5, np.pi / 2, 0]])
+    depth, rgb = renderer.render(camera, extrinsic_matrices(poses))
+    assert depth.shape == (3, 16, 16) and rgb.shape == (3, 16, 16, 3)
+    np.testing.assert_allclose(depth[:, 8, 8], [3.0, 3.0, 2.5], atol=1e-3)
+    colours = {tuple(rgb[i].reshape(-1, 3)[0]) for i in range(3)}
+    assert len(colours) == 3  # three different walls, three different colours
+    for i in range(3):
+        assert (rgb[i] == rgb[i][0, 0]).all()  # a narrow view sees one wall only
+
+
+def test_extrinsic_follows_design_conventions():
+    extrinsic = extrinsic_matrix(Pose(1.0, 2.0, 3.0, 0.0, 0.0))
+    # yaw 0 faces +x: world +x is camera forward (z), world +z is camera up (-y).
+    np.testing.assert_allclose(extrinsic[:3, :3] @ [1, 0, 0], [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(extrinsic[:3, :3] @ [0, 0, 1], [0, -1, 0], atol=1e-12)
+    np.testing.assert_allclose(extrinsic[:3, :3] @ [0, -1, 0], [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(extrinsic @ [1, 2, 3, 1], [0, 0, 0, 1], atol=1e-12)
+    looking_up = extrinsic_matrix(Pose(0, 0, 0, 0.0, np.deg2rad(30)))
+    forward = looking_up[2, :3]
+    assert forward[2] > 0  # positive pitch looks up
