@@ -27,12 +27,16 @@ def normalize_up_axis(axis: str) -> str:
     return value
 
 
+# A quarter or half turn about a horizontal coordinate axis, so the other two axes keep
+# their meaning (a y-up mesh keeps its x axis: (x, y, z) -> (x, -z, y)).
+_UP_TURNS = {"z": (0.0, "x"), "-z": (np.pi, "x"), "y": (np.pi / 2, "x"), "-y": (-np.pi / 2, "x"),
+             "x": (-np.pi / 2, "y"), "-x": (np.pi / 2, "y")}
+
+
 def up_axis_rotation(axis: str) -> np.ndarray:
     """4x4 rotation taking the mesh's up axis to +z (a proper rotation, never a mirror)."""
-    axis = normalize_up_axis(axis)
-    up = np.zeros(3)
-    up["xyz".index(axis[-1])] = -1.0 if axis.startswith("-") else 1.0
-    return trimesh.geometry.align_vectors(up, [0.0, 0.0, 1.0])
+    angle, about = _UP_TURNS[normalize_up_axis(axis)]
+    return trimesh.transformations.rotation_matrix(angle, np.eye(3)["xyz".index(about)])
 
 
 def read_mesh(path: str | Path) -> trimesh.Trimesh:
