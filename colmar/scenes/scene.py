@@ -107,17 +107,22 @@ class Scene:
         """(count, 5) collision-free poses (x, y, z, yaw, pitch=0) in the flight volume, pairwise apart."""
         cells = np.argwhere(self.flight_mask)
         centers = self.grid.origin + (cells + 0.5) * self.grid.cell_size
-        chosen: list[np.ndarray] = []
-        for index in rng.permutation(len(centers)):
-            candidate = centers[index]
-            if all(np.linalg.norm(candidate - other) >= min_separation for other in chosen):
-                chosen.append(candidate)
-                if len(chosen) == count:
-                    break
+        order = rng.permutation(len(centers))
+        if min_separation <= 0.0:
+            chosen = centers[order[:count]]
+        else:
+            # Greedy over one seeded permutation: keep a cell if it is far from all kept ones.
+            picked: list[int] = []
+            for index in order:
+                if not picked or np.linalg.norm(centers[picked] - centers[index], axis=1).min() >= min_separation:
+                    picked.append(index)
+                    if len(picked) == count:
+                        break
+            chosen = centers[picked]
         if len(chosen) < count:
             raise SceneError(f"{self.name}: cannot place {count} agents {min_separation} m apart in the flight volume")
         yaws = rng.uniform(-np.pi, np.pi, size=count)
-        return np.column_stack([np.array(chosen), yaws, np.zeros(count)])
+        return np.column_stack([chosen, yaws, np.zeros(count)])
 
     def info(self) -> dict:
         cell_volume = self.grid.cell_size ** 3

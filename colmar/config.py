@@ -1,0 +1,190 @@
+"""Typed, strictly validated YAML configs.
+
+A config is a tree of frozen dataclasses. Every field carries its documentation
+and bounds in `field(metadata=...)` via `option(...)`. Loading rejects unknown
+keys (suggesting the close match), wrong types and out-of-range values, always
+naming the key path and the file. Overrides use dotted paths: `train.lr=3e-4`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from colmar.errors import ConfigError
+
+T = TypeVar("T")
+
+
+def option(default, help: str, *, low=None, high=None, choices=None):
+    """A documented config field with optional inclusive bounds or a set of choices."""
+    metadata = {"help": help, "low": low, "high": high, "choices": choices}
+    if isinstance(default, (list, dict)) or dataclasses.is_dataclass(default):
+        return dataclasses.field(default_factory=lambda: default, metadata=metadata)
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+def section(cls, help: str):
+    """A nested config section with its defaults."""
+    return dataclasses.field(default_factory=cls, metadata={"help": help})
+
+
+def _type_name(kind) -> str:
+    return getattr(kind, "__name__", str(kind))
+
+
+def _coerce(value, kind, where: str):
+    origin = typing.get_origin(kind)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(kind)
+        if value is None and type(None) in options:
+            return None
+        for candidate in options:
+            if candidate is type(None):
+                continue
+            try:
+                return _coerce(value, candidate, where)
+            except ConfigError:
+                continue
+        raise ConfigError(f"{where}: expected {' or '.join(_type_name(o) for o in options)}, got {value!r}")
+    if origin in (tuple, list):
+        (item_kind, *_rest) = typing.get_args(kind) or (Any,)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list, got {value!r}")
+        items = [_coerce(item, item_kind, f"{where}[{i}]") for i, item in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if kind is Any:
+        return value
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: expected true or false, got {value!r}")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: expected an integer, got {value!r}")
+        return value
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where}: expected a number, got {value!r}")
+        return float(value)
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {value!r}")
+        return value
+    if dataclasses.is_dataclass(kind):
+        return from_dict(kind, value, where)
+    raise ConfigError(f"{where}: unsupported config type {kind!r}")
+
+
+def _check_bounds(value, metadata, where: str) -> None:
+    low, high, choices = metadata.get("low"), metadata.get("high"), metadata.get("choices")
+    if choices is not None and value not in choices:
+        raise ConfigError(f"{where}: {value!r} is not one of {', '.join(map(repr, choices))}")
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if low is not None and value < low:
+            raise ConfigError(f"{where}: {value!r} is below the minimum {low}")
+        if high is not None and value > high:
+            raise ConfigError(f"{where}: {value!r} is above the maximum {high}")
+
+
+def from_dict(cls: type[T], data, where: str = "") -> T:
+    """Build the dataclass `cls` from a mapping, validating every key on the way."""
+    label = where or "config"
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{label}: expected a mapping of keys, got {data!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    for key in data:
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), fields, n=1)
+            hint = f"; did you mean {(where + '.' if where else '') + close[0]!r}?" if close else ""
+            raise ConfigError(f"{(where + '.' if where else '') + str(key)}: unknown key{hint}")
+    values = {}
+    for name, spec in fields.items():
+        path = f"{where}.{name}" if where else name
+        if name in data:
+            values[name] = _coerce(data[name], hints[name], path)
+            _check_bounds(values[name], spec.metadata, path)
+    return cls(**values)
+
+
+def to_dict(config) -> dict:
+    def plain(value):
+        if isinstance(value, tuple):
+            return [plain(v) for v in value]
+        if isinstance(value, dict):
+            return {k: plain(v) for k, v in value.items()}
+        return value
+    return {k: plain(v) for k, v in dataclasses.asdict(config).items()}
+
+
+def _set_path(tree: dict, path: str, value) -> None:
+    keys = path.split(".")
+    node = tree
+    for key in keys[:-1]:
+        child = node.setdefault(key, {})
+        if not isinstance(child, dict):
+            raise ConfigError(f"override {path}: {key!r} is a value, not a section")
+        node = child
+    node[keys[-1]] = value
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    path, sep, raw = text.partition("=")
+    if not sep or not path or any(not part for part in path.split(".")):
+        raise ConfigError(f"override {text!r}: expected key.path=value")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as error:
+        raise ConfigError(f"override {text!r}: cannot parse the value ({error})") from None
+    return path, value
+
+
+def load_config(cls: type[T], path: str | Path | None = None, overrides: typing.Sequence[str] = ()) -> T:
+    """Load `cls` from a YAML file (or defaults) plus dotted overrides; errors name the file and key."""
+    tree: dict = {}
+    source = "defaults"
+    if path is not None:
+        path = Path(path)
+        source = str(path)
+        if not path.is_file():
+            raise ConfigError(f"{path}: config file not found")
+        try:
+            tree = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as error:
+            raise ConfigError(f"{path}: not valid YAML ({error})") from None
+        if not isinstance(tree, dict):
+            raise ConfigError(f"{path}: the top level must be a mapping of sections")
+    for text in overrides:
+        key, value = parse_override(text)
+        _set_path(tree, key, value)
+    try:
+        return from_dict(cls, tree)
+    except ConfigError as error:
+        raise ConfigError(f"{source}: {error}") from None
+
+
+def save_config(config, path: str | Path) -> None:
+    Path(path).write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
+
+
+def describe(cls, prefix: str = "") -> list[tuple[str, str, str]]:
+    """(key path, default, help) for every leaf key: what `colmar config --help`-style docs print."""
+    rows = []
+    defaults = cls()
+    for spec in dataclasses.fields(cls):
+        path = f"{prefix}{spec.name}"
+        value = getattr(defaults, spec.name)
+        if dataclasses.is_dataclass(value):
+            rows.extend(describe(type(value), path + "."))
+        else:
+            rows.append((path, repr(value), spec.metadata.get("help", "")))
+    return rows
