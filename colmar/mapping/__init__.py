@@ -1,0 +1,1 @@
+"""The team's shared maps: TSDF surface, occupancy/frontier grid, visit cells."""
