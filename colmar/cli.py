@@ -68,6 +68,47 @@ def build_parser() -> argparse.ArgumentParser:
     sensing.add_argument("--json", action="store_true")
     sensing.set_defaults(handler=_bench_sensing)
 
+    train = commands.add_parser(
+        "train", help="train the shared policy with PPO", formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="overrides: key.path=value on the experiment config, e.g. ppo.lr=3e-4 env.num_agents=2\n"
+               "examples:\n  colmar train --config configs/ci.yaml --workers 0 --iterations 5\n"
+               "  colmar train --config configs/local.yaml\n  colmar train --resume runs/my-run")
+    train.add_argument("--config", default=None, help="YAML experiment config (default: built-in paper defaults)")
+    train.add_argument("--workers", type=int, default=None, help="rollout workers; 0 runs everything in one process")
+    train.add_argument("--iterations", type=int, default=None, help="PPO updates to reach (overrides train.iterations)")
+    train.add_argument("--run-dir", default=None, help="run directory (default: runs/<date>-<time>)")
+    train.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint")
+    train.add_argument("--address", default=None, help="Ray cluster address (default: start Ray locally)")
+    train.add_argument("--quiet", action="store_true", help="no progress display")
+    train.add_argument("overrides", nargs="*", metavar="key.path=value")
+    train.set_defaults(handler=_train)
+
+    plot = commands.add_parser("plot", help="training-dynamics figure of a run (PNG)")
+    plot.add_argument("run_dir", help="a run directory with metrics.jsonl")
+    plot.add_argument("--out", default=None, help="PNG path (default: RUN_DIR/figures/training_dynamics.png)")
+    plot.set_defaults(handler=_plot)
+
+    rollout = commands.add_parser("rollout", help="run one episode of a method and print its metrics",
+                                  formatter_class=argparse.RawDescriptionHelpFormatter,
+                                  epilog="env overrides: key.path=value on the env config, e.g. sensor.width=32 "
+                                         "reward.penalties=false")
+    rollout.add_argument("--method", default="random", help="random (default)")
+    _add_scene_flags(rollout)
+    rollout.add_argument("--agents", type=int, default=2, help="team size N (default 2)")
+    rollout.add_argument("--budget", type=int, default=100, help="steps per agent T (default 100)")
+    rollout.add_argument("--seed", type=int, default=0, help="fixes the start poses (default 0)")
+    rollout.add_argument("--json", action="store_true", help="last line: the episode's results.jsonl row")
+    rollout.add_argument("overrides", nargs="*", metavar="key.path=value")
+    rollout.set_defaults(handler=_rollout)
+
+    env_bench = bench_commands.add_parser("env", help="agent-steps/s and the ratio to a plain-Open3D floor")
+    _add_scene_flags(env_bench)
+    env_bench.add_argument("--agents", type=int, default=2)
+    env_bench.add_argument("--steps", type=int, default=150, help="team steps measured (default 150)")
+    env_bench.add_argument("--threads", type=int, default=1, help="CPU threads; 1 pins the process to one core")
+    env_bench.add_argument("--json", action="store_true")
+    env_bench.set_defaults(handler=_bench_env)
+
     demo = commands.add_parser("demo", help="the main job at demo size; prints where its results are")
     demo.add_argument("--out", default="demo-output", help="output folder (default: demo-output)")
     demo.add_argument("--scene", default="procedural:1", help="scene spec (default: procedural:1)")
@@ -112,10 +153,52 @@ def _scenes_generate(args) -> int:
     return 0
 
 
+def _train(args) -> int:
+    from colmar.train.run import train_from_cli
+
+    return train_from_cli(args)
+
+
+def _plot(args) -> int:
+    from colmar.plots import plot_training
+
+    print(f"wrote {plot_training(args.run_dir, args.out)}")
+    return 0
+
+
+def _rollout(args) -> int:
+    from rich.progress import Progress
+
+    from colmar.config import load_config
+    from colmar.env import EnvConfig
+    from colmar.rollout import run_episode
+    from colmar.scenes.spec import parse_scene_spec
+
+    overrides = [*args.overrides, f"num_agents={args.agents}", f"budget={args.budget}"]
+    config = load_config(EnvConfig, None, overrides)
+    source = parse_scene_spec(args.scene, args.up_axis, args.scale)[0]
+    with Progress(transient=True) as progress:
+        task = progress.add_task(f"{args.method} on {source.name}", total=config.budget)
+        row = run_episode(args.method, [source], config, args.seed, lambda: progress.advance(task))
+    if not args.json:
+        width = max(map(len, row))
+        for key, value in row.items():
+            print(f"{key.ljust(width)}  {value}")
+    else:
+        print(json.dumps(row))
+    return 0
+
+
 def _bench_sensing(args) -> int:
     from colmar.bench.sensing import run_sensing_benchmark
 
     return run_sensing_benchmark(args)
+
+
+def _bench_env(args) -> int:
+    from colmar.bench.env import run_env_benchmark
+
+    return run_env_benchmark(args)
 
 
 def _demo(args) -> int:

@@ -1,0 +1,1 @@
+"""Benchmarks: commands that print a table, then (with --json) one JSON line."""

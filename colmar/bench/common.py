@@ -1,0 +1,49 @@
+"""Shared pieces of the benchmark commands: thread pinning, timing, reporting."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+from typing import Callable
+
+import numpy as np
+
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def limit_threads(threads: int) -> None:
+    """Pin to `threads` cores and cap every thread pool. Call before Open3D or torch is imported
+    (torch is not imported here: its CUDA build alone maps ~500 MB)."""
+    for variable in THREAD_VARIABLES:
+        os.environ[variable] = str(threads)
+    cores = sorted(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, cores[:threads])
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(threads)
+
+
+def median_ms(function: Callable[[], object], repeats: int) -> float:
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        samples.append(time.perf_counter() - start)
+    return 1000.0 * float(np.median(samples))
+
+
+def machine_description() -> dict:
+    return {"cpu": platform.processor() or platform.machine(), "cores_visible": len(os.sched_getaffinity(0)),
+            "python": platform.python_version()}
+
+
+def report(title: str, rows: list[tuple[str, str]], payload: dict, as_json: bool) -> None:
+    """Print an aligned two-column table, and the payload as the last line when asked."""
+    width = max(len(name) for name, _ in rows)
+    print(title)
+    for name, value in rows:
+        print(f"  {name.ljust(width)}  {value}")
+    if as_json:
+        print(json.dumps(payload))

@@ -1,0 +1,56 @@
+"""`colmar bench sensing`: per-frame cost of the four per-view operations of one agent-step.
+
+Frames come from seeded poses spread over the scene's flight volume, so each
+integration also grows the map the way an episode does.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from colmar.bench.common import limit_threads, machine_description, report
+
+
+def run_sensing_benchmark(args) -> int:
+    limit_threads(args.threads)
+    from colmar.geometry import PinholeCamera, extrinsic_matrices
+    from colmar.mapping.occupancy import OccupancyGrid
+    from colmar.mapping.tsdf import TSDFConfig, TSDFMap
+    from colmar.scenes.spec import parse_scene_spec
+
+    scene = parse_scene_spec(args.scene, args.up_axis, args.scale)[0].load()
+    camera = PinholeCamera(args.resolution, args.resolution, 90.0, 8.0)
+    config = TSDFConfig()
+    tsdf, occupancy = TSDFMap(config), OccupancyGrid(scene.grid)
+    rng = np.random.default_rng(0)
+    poses = scene.sample_start_poses(args.frames, rng, min_separation=0.0)
+    poses[:, 4] = rng.uniform(-0.3, 0.3, size=len(poses))
+    extrinsics = extrinsic_matrices(poses)
+
+    timings = {"render_ms": [], "integrate_ms": [], "raycast_ms": [], "occupancy_ms": []}
+    for extrinsic in extrinsics:
+        start = time.perf_counter()
+        depth, rgb = scene.renderer.render(camera, extrinsic[None])
+        rendered = time.perf_counter()
+        blocks = tsdf.integrate(depth[0], rgb[0], camera, extrinsic)
+        integrated = time.perf_counter()
+        tsdf.render(camera, extrinsic, blocks)
+        cast = time.perf_counter()
+        occupancy.integrate(depth[0], camera, extrinsic)
+        carved = time.perf_counter()
+        for key, seconds in zip(timings, (rendered - start, integrated - rendered, cast - integrated, carved - cast)):
+            timings[key].append(1000.0 * seconds)
+    warmup = min(5, len(extrinsics) // 4)  # the first casts of a fresh grid pay one-off allocation
+    figures = {key: round(float(np.median(values[warmup:])), 3) for key, values in timings.items()}
+    payload = {**figures, "integrate_plus_raycast_ms": round(figures["integrate_ms"] + figures["raycast_ms"], 3),
+               "resolution": args.resolution, "voxel_size": config.voxel_size, "cell_size": scene.grid.cell_size,
+               "frames": len(extrinsics), "threads": args.threads, "scene": scene.name,
+               "tsdf_blocks": tsdf.num_blocks, **machine_description()}
+    rows = [(name, f"{payload[name]:8.3f} ms") for name in
+            ("render_ms", "integrate_ms", "raycast_ms", "integrate_plus_raycast_ms", "occupancy_ms")]
+    rows.append(("setting", f"{args.resolution}x{args.resolution} depth, {config.voxel_size} m voxels, "
+                            f"{scene.grid.cell_size} m cells, {args.threads} thread(s), median of {len(extrinsics) - warmup} frames"))
+    report(f"sensing benchmark on {scene.name}", rows, payload, args.json)
+    return 0

@@ -1,0 +1,113 @@
+"""Several environments in one process, stepped together for one batched policy forward.
+
+This is what a rollout worker hosts: S scene slots, each a `ReconstructionEnv` with
+its own TSDF. Observations come back stacked over (slot, agent) in slot-major order.
+A slot whose episode ends is reset within the same step; the final observation is
+kept so the learner can bootstrap a truncated episode with V(final observation).
+Episodes are seeded by (base seed, worker, slot, episode), so any slot's history
+can be replayed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from colmar.env.reconstruction import REWARD_TERMS, ReconstructionEnv
+
+OBSERVATION_KEYS = ("spatial", "pose", "pose_history")
+
+
+def stack_observations(per_slot: list[dict[str, dict[str, np.ndarray]]], agents: list[str]) -> dict[str, np.ndarray]:
+    return {key: np.stack([obs[agent][key] for obs in per_slot for agent in agents]) for key in OBSERVATION_KEYS}
+
+
+STAGGER_STREAM = 1  # a second random stream per slot, for its staggering steps
+
+
+def episode_seed(base_seed: int, worker: int, slot: int, episode: int, stream: int = 0) -> int:
+    return int(np.random.SeedSequence([base_seed, worker, slot, episode, stream]).generate_state(1)[0])
+
+
+@dataclass
+class BatchStep:
+    observations: dict[str, np.ndarray]  # (S*N, ...) after any same-step reset
+    rewards: np.ndarray  # (S, N)
+    terminated: np.ndarray  # (S, N) bool: episode ended without bootstrap (no frontier left)
+    truncated: np.ndarray  # (S, N) bool: budget reached; bootstrap with V(final observation)
+    reward_terms: np.ndarray  # (S, N, len(REWARD_TERMS))
+    coverage: np.ndarray  # (S,) team coverage % after the step (map quality)
+    frontier_ratio: np.ndarray  # (S,) frontier / (free + frontier) cells after the step
+    final_observations: dict[int, dict[str, np.ndarray]] = field(default_factory=dict)  # slot -> (N, ...) obs
+    finished_episodes: list[dict] = field(default_factory=list)  # metrics of the episodes that ended
+
+
+class BatchedEnvs:
+    def __init__(self, envs: list[ReconstructionEnv], base_seed: int = 0, worker_index: int = 0,
+                 reconstruction_metrics: bool = False):
+        if not envs:
+            raise ValueError("BatchedEnvs needs at least one environment")
+        agent_counts = {len(env.possible_agents) for env in envs}
+        if len(agent_counts) != 1:
+            raise ValueError(f"all slots must have the same team size, got {sorted(agent_counts)}")
+        self.envs = envs
+        self.agents = envs[0].possible_agents
+        self.base_seed, self.worker_index = base_seed, worker_index
+        self.episode_counts = [0] * len(envs)
+        self.reconstruction_metrics = reconstruction_metrics
+        self.episode_returns = np.zeros((len(envs), len(self.agents)))
+        self._last: list[dict] = [{}] * len(envs)
+
+    @property
+    def num_slots(self) -> int:
+        return len(self.envs)
+
+    @property
+    def num_agents(self) -> int:
+        return len(self.agents)
+
+    def _reset_slot(self, slot: int) -> dict:
+        seed = episode_seed(self.base_seed, self.worker_index, slot, self.episode_counts[slot])
+        self.episode_counts[slot] += 1
+        self.episode_returns[slot] = 0.0
+        observations, _ = self.envs[slot].reset(seed=seed)
+        return observations
+
+    def reset(self, stagger: bool = True) -> dict[str, np.ndarray]:
+        """Reset every slot. With `stagger`, slot k first runs k * budget / S random steps so
+        that episode ends (and their costly resets) do not all fall on the same step."""
+        for slot, env in enumerate(self.envs):
+            self._last[slot] = self._reset_slot(slot)
+            if stagger and slot:
+                rng = np.random.default_rng(episode_seed(self.base_seed, self.worker_index, slot, 0, STAGGER_STREAM))
+                for _ in range(slot * env.config.budget // (self.num_slots + 1)):
+                    self._last[slot] = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})[0]
+        return stack_observations(self._last, self.agents)
+
+    def step(self, actions: np.ndarray) -> BatchStep:
+        actions = np.asarray(actions).reshape(self.num_slots, self.num_agents)
+        rewards = np.zeros((self.num_slots, self.num_agents))
+        terminated = np.zeros_like(rewards, dtype=bool)
+        truncated = np.zeros_like(rewards, dtype=bool)
+        terms = np.zeros((self.num_slots, self.num_agents, len(REWARD_TERMS)))
+        coverage, frontier = np.zeros(self.num_slots), np.zeros(self.num_slots)
+        result = BatchStep({}, rewards, terminated, truncated, terms, coverage, frontier)
+        for slot, env in enumerate(self.envs):
+            observations, reward, term, trunc, infos = env.step(dict(zip(self.agents, actions[slot].tolist())))
+            for i, agent in enumerate(self.agents):
+                rewards[slot, i], terminated[slot, i], truncated[slot, i] = reward[agent], term[agent], trunc[agent]
+                terms[slot, i] = [infos[agent]["reward_terms"][name] for name in REWARD_TERMS]
+            coverage[slot] = infos[self.agents[0]]["coverage"]
+            frontier[slot] = infos[self.agents[0]]["frontier_ratio"]
+            self.episode_returns[slot] += rewards[slot]
+            if not env.agents:  # the episode ended: keep its last observation, reset in this same step
+                result.final_observations[slot] = stack_observations([observations], self.agents)
+                episode = env.episode_metrics(with_reconstruction=self.reconstruction_metrics)
+                episode.update(episode_reward=float(self.episode_returns[slot].mean()),
+                               frontier_ratio=infos[self.agents[0]]["frontier_ratio"], slot=slot)
+                result.finished_episodes.append(episode)
+                observations = self._reset_slot(slot)
+            self._last[slot] = observations
+        result.observations = stack_observations(self._last, self.agents)
+        return result

@@ -1,0 +1,65 @@
+"""The one map a team shares: TSDF surface, occupancy/frontier grid and visit cells.
+
+`fuse_step` follows DESIGN.md's step semantics: every agent's `d_before` is
+rendered from the map as it was, all frames are fused, then every `d_after` is
+rendered from the updated map. Each render is bounded by the blocks the agent's
+own frame touches (its frustum), which is what keeps a step cheap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from colmar.geometry import PinholeCamera
+from colmar.mapping.occupancy import OccupancyGrid, VisitMap, frontier_mask, frontier_ratio, top_down
+from colmar.mapping.tsdf import TSDFConfig, TSDFMap
+
+
+@dataclass
+class FusionResult:
+    depth_before: np.ndarray  # (N, H, W) TSDF render before the step's fusion
+    depth_after: np.ndarray  # (N, H, W) TSDF render after it
+    newly_occupied: np.ndarray  # flat occupancy indices that became occupied
+
+
+class TeamMap:
+    def __init__(self, scene, tsdf_config: TSDFConfig, visit_cell_size: float = 0.5, min_frontier_cluster: int = 5):
+        self.scene = scene
+        self.tsdf = TSDFMap(tsdf_config)
+        self.occupancy = OccupancyGrid(scene.grid)
+        self.visits = VisitMap.for_grid(scene.grid, visit_cell_size)
+        self.min_frontier_cluster = min_frontier_cluster
+        self.frontier = np.zeros(scene.grid.shape, dtype=bool)
+
+    def reset(self) -> None:
+        self.tsdf.reset()
+        self.occupancy.reset()
+        self.visits.reset()
+        self.frontier[:] = False
+
+    def fuse_step(self, depths: np.ndarray, rgbs: np.ndarray, camera: PinholeCamera,
+                  extrinsics: np.ndarray) -> FusionResult:
+        blocks = [self.tsdf.frustum_blocks(depth, camera, extrinsic) for depth, extrinsic in zip(depths, extrinsics)]
+        before = np.stack([self.tsdf.render(camera, e, b)[0] for e, b in zip(extrinsics, blocks)])
+        for depth, rgb, extrinsic, block in zip(depths, rgbs, extrinsics, blocks):
+            self.tsdf.integrate(depth, rgb, camera, extrinsic, block)
+        after = np.stack([self.tsdf.render(camera, e, b)[0] for e, b in zip(extrinsics, blocks)])
+        newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
+        self.frontier = frontier_mask(self.occupancy.state, self.scene.flight_mask, self.min_frontier_cluster)
+        return FusionResult(before, after, newly_occupied)
+
+    def top_down(self) -> np.ndarray:
+        return top_down(self.occupancy.state, self.frontier, *self.scene.flight_band)
+
+    def visited_on_grid(self) -> np.ndarray:
+        grid = self.scene.grid
+        return self.visits.resample_to(grid.shape[:2], grid.cell_size, grid.origin[:2])
+
+    def frontier_ratio(self) -> float:
+        return frontier_ratio(self.occupancy.state, self.frontier, self.scene.flight_mask)
+
+    @property
+    def frontier_cells(self) -> int:
+        return int(np.count_nonzero(self.frontier))

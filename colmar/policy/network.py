@@ -1,0 +1,105 @@
+"""The shared actor-critic (DESIGN.md, Policy).
+
+    spatial stack (C, S, S) ──CNN──────────────► h_sp ─┐
+    pose history (H, 7) ──GRU──┐                      ├─ transformer encoder over
+    current pose (7) ──────────┴─concat─MLP──► h_vec ─┘   [cls, h_sp, h_vec] ──► h
+    h ──► actor head: logits over the primitives;   h ──► critic head: V
+
+One set of parameters serves every agent of every environment: the batch
+dimension is (environments x agents). The GRU runs over the pose window only
+and keeps no state between steps. The input ablations zero the masked channels
+before the CNN, so the network shape never changes between ablations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+from torch.distributions import Categorical
+
+from colmar.config import option
+from colmar.env.observations import GLOBAL_CHANNELS, LOCAL_CHANNELS, NUM_SPATIAL_CHANNELS, POSE_SIZE
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    cnn_channels: tuple[int, ...] = option((32, 64, 64), "output channels of the stride-2 conv layers")
+    hidden_size: int = option(128, "token width of the fusion transformer (h_sp, h_vec, h)", low=8, high=2048)
+    gru_size: int = option(64, "GRU hidden size over the pose window", low=4, high=1024)
+    transformer_layers: int = option(2, "transformer encoder layers", low=1, high=12)
+    transformer_heads: int = option(4, "attention heads (must divide hidden_size)", low=1, high=32)
+    inputs: str = option("all", "spatial inputs the policy sees (input ablation)", choices=("all", "local", "global"))
+
+
+def _channel_mask(inputs: str) -> torch.Tensor:
+    keep = {"all": range(NUM_SPATIAL_CHANNELS), "local": LOCAL_CHANNELS, "global": GLOBAL_CHANNELS}[inputs]
+    mask = torch.zeros(NUM_SPATIAL_CHANNELS)
+    mask[list(keep)] = 1.0
+    return mask.view(1, -1, 1, 1)
+
+
+def _init(layer: nn.Module, gain: float) -> nn.Module:
+    # Orthogonal weights and zero biases, the PPO convention (small gain on the actor head).
+    nn.init.orthogonal_(layer.weight, gain)
+    nn.init.zeros_(layer.bias)
+    return layer
+
+
+class ColmarPolicy(nn.Module):
+    def __init__(self, config: PolicyConfig, map_size: int, pose_history: int, num_actions: int):
+        super().__init__()
+        if config.hidden_size % config.transformer_heads:
+            raise ValueError(f"policy.hidden_size {config.hidden_size} is not divisible by "
+                             f"policy.transformer_heads {config.transformer_heads}")
+        self.config, self.num_actions = config, num_actions
+        layers, channels, size = [], NUM_SPATIAL_CHANNELS, map_size
+        for out_channels in config.cnn_channels:
+            layers += [_init(nn.Conv2d(channels, out_channels, 3, stride=2, padding=1), 2 ** 0.5), nn.ReLU()]
+            channels, size = out_channels, (size + 1) // 2
+        self.cnn = nn.Sequential(*layers, nn.Flatten(),
+                                 _init(nn.Linear(channels * size * size, config.hidden_size), 2 ** 0.5), nn.ReLU())
+        self.gru = nn.GRU(POSE_SIZE, config.gru_size, batch_first=True)
+        self.vector_mlp = nn.Sequential(_init(nn.Linear(config.gru_size + POSE_SIZE, config.hidden_size), 2 ** 0.5),
+                                        nn.ReLU())
+        self.cls_token = nn.Parameter(torch.zeros(1, 1, config.hidden_size))
+        self.modality_embedding = nn.Parameter(torch.zeros(1, 3, config.hidden_size))
+        encoder_layer = nn.TransformerEncoderLayer(config.hidden_size, config.transformer_heads,
+                                                   dim_feedforward=2 * config.hidden_size, dropout=0.0,
+                                                   batch_first=True, norm_first=True)
+        self.fusion = nn.TransformerEncoder(encoder_layer, config.transformer_layers, enable_nested_tensor=False)
+        self.fusion_norm = nn.LayerNorm(config.hidden_size)
+        self.actor = _init(nn.Linear(config.hidden_size, num_actions), 0.01)
+        self.critic = _init(nn.Linear(config.hidden_size, 1), 1.0)
+        self.register_buffer("channel_mask", _channel_mask(config.inputs), persistent=False)
+
+    def features(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        spatial = observations["spatial"]
+        if spatial.dtype == torch.uint8:  # rollouts store [0, 1] channels as bytes
+            spatial = spatial.float() / 255.0
+        h_sp = self.cnn(spatial * self.channel_mask)
+        _, last_hidden = self.gru(observations["pose_history"])
+        h_vec = self.vector_mlp(torch.cat([last_hidden[-1], observations["pose"]], dim=-1))
+        tokens = torch.stack([h_sp, h_vec], dim=1)
+        tokens = torch.cat([self.cls_token.expand(len(tokens), -1, -1), tokens], dim=1) + self.modality_embedding
+        return self.fusion_norm(self.fusion(tokens)[:, 0])
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Logits (B, A) and values (B,)."""
+        h = self.features(observations)
+        return self.actor(h), self.critic(h).squeeze(-1)
+
+    def evaluate(self, observations, actions: torch.Tensor):
+        """Log-probabilities of `actions`, entropies and values: what the PPO loss needs."""
+        logits, values = self(observations)
+        distribution = Categorical(logits=logits)
+        return distribution.log_prob(actions), distribution.entropy(), values
+
+    @torch.no_grad()
+    def act(self, observations, generator: torch.Generator | None = None, greedy: bool = False):
+        """Sampled (or greedy) actions, their log-probabilities and the values, for a rollout step."""
+        logits, values = self(observations)
+        probabilities = torch.softmax(logits, dim=-1)
+        actions = probabilities.argmax(-1) if greedy else torch.multinomial(probabilities, 1, generator=generator).squeeze(-1)
+        return actions, Categorical(logits=logits).log_prob(actions), values

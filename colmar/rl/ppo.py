@@ -1,0 +1,402 @@
+"""PPO core: GAE, the clipped loss, a rollout batch and a learner, free of any network or environment.
+
+Read top to bottom, in the manner of CleanRL's `ppo.py`:
+
+1. `compute_gae` turns a time-major fragment into advantages and returns, with termination and
+   truncation (time limit, bootstrapped with V(final observation)) kept apart.
+2. `ppo_loss` is the clipped surrogate + value + entropy objective of one minibatch.
+3. `PPOConfig` holds the paper's hyperparameters.
+4. `RolloutBatch` is a flattened fragment; `Learner` runs the epochs of minibatch updates on it.
+
+Observations are a pytree: a tensor, or a (nested) mapping of names to tensors, whose leaves all
+share the leading batch dimension(s). `tree_map` and its helpers are the only code that knows this.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol, TypeAlias
+
+import torch
+from torch import Tensor
+
+Observation: TypeAlias = "Tensor | Mapping[str, Observation]"
+
+ADV_NORM_EPS = 1e-8  # advantage normalisation: (A - mean) / (std + eps)
+ADAM_EPS = 1e-5  # CleanRL / openai-baselines value, larger than torch's 1e-8 default
+
+
+# ----------------------------------------------------------------------------------------------
+# Observation pytrees
+# ----------------------------------------------------------------------------------------------
+
+
+def tree_map(fn: Callable[[Tensor], Tensor], obs: Observation) -> Observation:
+    """Apply `fn` to every tensor of a tensor or (nested) mapping of tensors, keeping the structure."""
+    if isinstance(obs, Mapping):
+        return {key: tree_map(fn, value) for key, value in obs.items()}
+    return fn(obs)
+
+
+def index_batch(obs: Observation, idx: Tensor) -> Observation:
+    """Select rows `idx` along the leading dimension of every leaf."""
+    return tree_map(lambda x: x[idx.to(x.device)], obs)
+
+
+def to_device(obs: Observation, device: str | torch.device) -> Observation:
+    """Move every leaf to `device`."""
+    return tree_map(lambda x: x.to(device), obs)
+
+
+def flatten_time_batch(obs: Observation) -> Observation:
+    """Merge the leading (T, B) dimensions of every leaf into one T*B dimension (row t*B + b)."""
+    return tree_map(lambda x: x.reshape(x.shape[0] * x.shape[1], *x.shape[2:]), obs)
+
+
+def tree_leaves(obs: Observation) -> list[Tensor]:
+    """The tensors of a tensor or (nested) mapping of tensors, in key order."""
+    if isinstance(obs, Mapping):
+        return [leaf for value in obs.values() for leaf in tree_leaves(value)]
+    return [obs]
+
+
+def _leading_dim(obs: Observation) -> int:
+    sizes = {leaf.shape[0] for leaf in tree_leaves(obs)}
+    if len(sizes) != 1:
+        raise ValueError(f"observation leaves disagree on the batch dimension: {sorted(sizes)}")
+    return sizes.pop()
+
+
+# ----------------------------------------------------------------------------------------------
+# Maths (pure functions)
+# ----------------------------------------------------------------------------------------------
+
+
+def compute_gae(
+    rewards: Tensor,
+    values: Tensor,
+    dones_terminated: Tensor,
+    truncated: Tensor,
+    bootstrap_values: Tensor,
+    last_values: Tensor,
+    gamma: float,
+    lam: float,
+) -> tuple[Tensor, Tensor]:
+    """Generalised advantage estimation over a time-major fragment; returns (advantages, returns).
+
+    All per-step inputs are (T, B), `last_values` is (B,); outputs are float32 (T, B) on the
+    inputs' device. The fragment is the transitions obs_t --a_t--> (r_t, obs_{t+1}), t = 0..T-1.
+
+    - `values[t]` = V(obs_t), the value the rollout computed for the observation acted on at t.
+    - `last_values[b]` = V(obs_T), the observation after the fragment; it bootstraps step T-1
+      when the episode goes on past the fragment's end.
+    - `dones_terminated[t]` True: the episode ended at step t by termination (a true terminal
+      state). The value of what follows is 0 and nothing is bootstrapped.
+    - `truncated[t]` True (and not terminated): the episode ended at step t by the time limit.
+      The environment reset within the same step, so obs_{t+1} / values[t+1] belong to the
+      NEW episode and are not used; the next value is `bootstrap_values[t]` = V(final observation
+      of the ended episode). `bootstrap_values` is read only where `truncated & ~dones_terminated`;
+      anything (e.g. 0) may stand elsewhere.
+    - Termination wins when both flags are set (the state was terminal whatever the clock said).
+    - Otherwise the next value is values[t+1], or last_values at t = T-1.
+
+    With that next value V'_t:
+        delta_t = r_t + gamma * V'_t - V(obs_t)
+        A_t     = delta_t + gamma * lam * (1 - done_t) * A_{t+1},   done_t = terminated_t | truncated_t
+        R_t     = A_t + V(obs_t)
+    with A_T = 0. An episode end at t cuts the recursion, so no advantage of the next episode
+    leaks into step t, whether the end was a termination or a truncation.
+    lam = 1 gives discounted Monte-Carlo returns bootstrapped at the fragment end and at
+    truncations; lam = 0 gives one-step TD targets R_t = r_t + gamma * V'_t.
+    """
+    rewards = rewards.float()
+    values = values.float()
+    terminated = dones_terminated.bool()
+    ended = terminated | truncated.bool()
+    if not (rewards.shape == values.shape == terminated.shape == ended.shape == bootstrap_values.shape):
+        raise ValueError("rewards, values, dones_terminated, truncated and bootstrap_values must all be (T, B)")
+    if last_values.shape != values.shape[1:]:
+        raise ValueError(f"last_values must be (B,) = {tuple(values.shape[1:])}, got {tuple(last_values.shape)}")
+
+    # V'_t for an episode that goes on: the next row of `values`, then last_values after the fragment.
+    next_values = torch.cat([values[1:], last_values.float().unsqueeze(0)])
+    next_values = torch.where(ended, bootstrap_values.float(), next_values)  # truncated: V(final obs)
+    next_values = torch.where(terminated, torch.zeros_like(next_values), next_values)  # terminal: 0
+    deltas = rewards + gamma * next_values - values
+    carry = gamma * lam * (~ended).float()  # episode boundary: no advantage flows backwards
+
+    advantages = torch.zeros_like(values)
+    last_gae = torch.zeros_like(values[0])
+    for t in reversed(range(values.shape[0])):
+        last_gae = deltas[t] + carry[t] * last_gae
+        advantages[t] = last_gae
+    return advantages, advantages + values
+
+
+def ppo_loss(
+    new_logprobs: Tensor,
+    old_logprobs: Tensor,
+    advantages: Tensor,
+    new_values: Tensor,
+    returns: Tensor,
+    entropy: Tensor,
+    clip_coef: float,
+    vf_coef: float,
+    ent_coef: float,
+    old_values: Tensor | None = None,
+    clip_vloss: bool = False,
+    normalize_advantages: bool = True,
+) -> tuple[Tensor, dict[str, Tensor]]:
+    """The PPO objective of one minibatch; every input is (M,). Returns (loss, detached stats).
+
+    loss = policy_loss - ent_coef * entropy + vf_coef * value_loss, where
+    - ratio = exp(new_logprobs - old_logprobs);
+    - advantages are normalised per minibatch, (A - mean) / (std + 1e-8), std with Bessel's
+      correction as in CleanRL (so a minibatch needs at least 2 samples), if `normalize_advantages`;
+    - policy_loss = mean(max(-A * ratio, -A * clip(ratio, 1 - clip_coef, 1 + clip_coef)));
+    - value_loss = 0.5 * mean((V - R)^2), or with `clip_vloss` (needs `old_values`)
+      0.5 * mean(max((V - R)^2, (V_old + clip(V - V_old, -clip_coef, clip_coef) - R)^2));
+    - entropy = mean(entropy).
+    stats: policy_loss, value_loss, entropy, approx_kl = mean((ratio - 1) - log ratio) (the
+    unbiased, non-negative k3 estimator of KL(old || new)) and clip_fraction = share of samples
+    with |ratio - 1| > clip_coef.
+    """
+    shape = new_logprobs.shape
+    for name, tensor in (("old_logprobs", old_logprobs), ("advantages", advantages), ("new_values", new_values),
+                         ("returns", returns), ("entropy", entropy), ("old_values", old_values)):
+        # (M, 1) against (M,) would broadcast to (M, M) and train on garbage without a word.
+        if tensor is not None and tensor.shape != shape:
+            raise ValueError(f"{name} has shape {tuple(tensor.shape)}, expected {tuple(shape)} like new_logprobs")
+
+    log_ratio = new_logprobs - old_logprobs
+    ratio = log_ratio.exp()
+    with torch.no_grad():
+        approx_kl = ((ratio - 1) - log_ratio).mean()
+        clip_fraction = ((ratio - 1).abs() > clip_coef).float().mean()
+
+    if normalize_advantages:
+        advantages = (advantages - advantages.mean()) / (advantages.std() + ADV_NORM_EPS)
+    policy_loss = torch.max(-advantages * ratio, -advantages * ratio.clamp(1 - clip_coef, 1 + clip_coef)).mean()
+
+    value_error = (new_values - returns) ** 2
+    if clip_vloss:
+        if old_values is None:
+            raise ValueError("clip_vloss needs old_values")
+        clipped_values = old_values + (new_values - old_values).clamp(-clip_coef, clip_coef)
+        value_error = torch.max(value_error, (clipped_values - returns) ** 2)
+    value_loss = 0.5 * value_error.mean()
+
+    entropy_mean = entropy.mean()
+    loss = policy_loss - ent_coef * entropy_mean + vf_coef * value_loss
+    stats = {"policy_loss": policy_loss, "value_loss": value_loss, "entropy": entropy_mean,
+             "approx_kl": approx_kl, "clip_fraction": clip_fraction}
+    return loss, {key: value.detach() for key, value in stats.items()}
+
+
+def explained_variance(values: Tensor, returns: Tensor) -> float:
+    """1 - Var(R - V) / Var(R): 1 is a perfect critic, 0 no better than a constant; nan if Var(R) = 0."""
+    var_returns = returns.var()
+    return float("nan") if var_returns == 0 else float(1 - (returns - values).var() / var_returns)
+
+
+# ----------------------------------------------------------------------------------------------
+# Config, model interface, batch
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters; the defaults are the paper's. Built from the YAML config as PPOConfig(**values)."""
+
+    lr: float = 1e-4
+    clip_coef: float = 0.1
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    update_epochs: int = 2
+    rollout_steps: int = 128  # T of a fragment: read by the rollout side, not by the Learner
+    num_minibatches: int = 4
+    max_grad_norm: float = 0.5
+    normalize_advantages: bool = True
+    clip_vloss: bool = False
+    target_kl: float | None = None  # stop an update's epochs early once an epoch's mean approx_kl exceeds it
+    anneal_lr: bool = False  # linear decay from lr to 0 over the Learner's total_updates
+
+
+class ActorCritic(Protocol):
+    """What the Learner needs of a model (an nn.Module); M is the batch size.
+
+    - forward(obs) -> (logits (M, A), values (M,)): acting, used by the rollout side.
+    - evaluate(obs, actions (M,)) -> (logprobs (M,), entropy (M,), values (M,)) of the given actions
+      under the current parameters, with gradients: the Learner's only call.
+    Values are (M,), not (M, 1).
+    """
+
+    def forward(self, obs: Observation) -> tuple[Tensor, Tensor]: ...
+
+    def evaluate(self, obs: Observation, actions: Tensor) -> tuple[Tensor, Tensor, Tensor]: ...
+
+
+@dataclass
+class RolloutBatch:
+    """A flattened rollout: every field has leading dimension M (obs: every leaf)."""
+
+    obs: Observation
+    actions: Tensor
+    logprobs: Tensor  # log pi_old(a | s) at collection time
+    values: Tensor  # V_old(s) at collection time
+    advantages: Tensor
+    returns: Tensor
+
+    def __post_init__(self) -> None:
+        size = _leading_dim(self.obs)
+        for name in ("actions", "logprobs", "values", "advantages", "returns"):
+            if getattr(self, name).shape[0] != size:
+                raise ValueError(f"{name} has {getattr(self, name).shape[0]} rows, obs has {size}")
+
+    def __len__(self) -> int:
+        return self.actions.shape[0]
+
+    def minibatch(self, idx: Tensor, device: str | torch.device) -> RolloutBatch:
+        """Rows `idx`, moved to `device`."""
+        return RolloutBatch(to_device(index_batch(self.obs, idx), device),
+                            *(getattr(self, name)[idx].to(device)
+                              for name in ("actions", "logprobs", "values", "advantages", "returns")))
+
+    @classmethod
+    def from_time_major(
+        cls,
+        obs: Observation,
+        actions: Tensor,
+        logprobs: Tensor,
+        values: Tensor,
+        rewards: Tensor,
+        terminated: Tensor,
+        truncated: Tensor,
+        bootstrap_values: Tensor,
+        last_values: Tensor,
+        gamma: float,
+        lam: float,
+    ) -> RolloutBatch:
+        """Run `compute_gae` on a (T, B, ...) fragment (see it for the semantics) and flatten to T*B rows."""
+        advantages, returns = compute_gae(rewards, values, terminated, truncated, bootstrap_values, last_values,
+                                          gamma, lam)
+        flat = flatten_time_batch
+        return cls(flat(obs), flat(actions), flat(logprobs).float(), flat(values).float(), flat(advantages),
+                   flat(returns))
+
+
+# ----------------------------------------------------------------------------------------------
+# Learner
+# ----------------------------------------------------------------------------------------------
+
+
+class Learner:
+    """Runs PPO updates on a model implementing `ActorCritic`; knows nothing of Ray or environments.
+
+    `updates` counts completed updates: it is the policy version the weights stand for.
+    `seed` seeds the learner's own minibatch shuffling (a CPU torch.Generator, checkpointed).
+    `total_updates` is the horizon of `config.anneal_lr`.
+    """
+
+    def __init__(self, model: torch.nn.Module, config: PPOConfig, device: str | torch.device = "cpu",
+                 seed: int = 0, total_updates: int | None = None) -> None:
+        if config.anneal_lr and not total_updates:
+            raise ValueError("anneal_lr needs total_updates")
+        self.config = config
+        self.device = torch.device(device)
+        self.model = model.to(self.device)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.lr, eps=ADAM_EPS)
+        self.generator = torch.Generator().manual_seed(seed)
+        self.total_updates = total_updates
+        self.updates = 0
+
+    def current_lr(self) -> float:
+        """The learning rate of the next update: lr, or with anneal_lr lr * (1 - updates / total_updates)."""
+        if not self.config.anneal_lr:
+            return self.config.lr
+        return self.config.lr * max(0.0, 1.0 - self.updates / self.total_updates)
+
+    def update(self, batch: RolloutBatch) -> dict[str, float]:
+        """`update_epochs` passes of shuffled minibatches over `batch`; returns stats averaged over minibatches.
+
+        Keys: policy_loss, value_loss, entropy, approx_kl, clip_fraction, grad_norm (before clipping),
+        explained_variance (of the batch's rollout values), lr, epochs (run, < update_epochs after a
+        target_kl stop), update_seconds.
+        """
+        cfg = self.config
+        start = time.perf_counter()
+        if len(batch) < 2 * cfg.num_minibatches:
+            raise ValueError(f"a batch of {len(batch)} rows cannot make {cfg.num_minibatches} minibatches of >= 2")
+        lr = self.current_lr()
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+
+        self.model.train()
+        history: list[dict[str, Tensor]] = []  # device tensors: one host sync at the end, not per step
+        epochs = 0
+        for _ in range(cfg.update_epochs):
+            epochs += 1
+            permutation = torch.randperm(len(batch), generator=self.generator)
+            epoch_history = []
+            # tensor_split keeps every row even when M is not divisible (sizes differ by at most 1).
+            for idx in torch.tensor_split(permutation, cfg.num_minibatches):
+                mb = batch.minibatch(idx, self.device)
+                new_logprobs, entropy, new_values = self.model.evaluate(mb.obs, mb.actions)
+                loss, stats = ppo_loss(new_logprobs, mb.logprobs, mb.advantages, new_values, mb.returns, entropy,
+                                       cfg.clip_coef, cfg.vf_coef, cfg.ent_coef, old_values=mb.values,
+                                       clip_vloss=cfg.clip_vloss, normalize_advantages=cfg.normalize_advantages)
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                stats["grad_norm"] = torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
+                self.optimizer.step()
+                epoch_history.append(stats)
+            history += epoch_history
+            if cfg.target_kl is not None and torch.stack([s["approx_kl"] for s in epoch_history]).mean() > cfg.target_kl:
+                break
+        self.updates += 1
+
+        means = {key: torch.stack([s[key] for s in history]).float().mean() for key in history[0]}
+        result = {key: float(value) for key, value in to_device(means, "cpu").items()}
+        result["explained_variance"] = explained_variance(batch.values.float().cpu(), batch.returns.float().cpu())
+        result["lr"] = lr
+        result["epochs"] = float(epochs)
+        result["update_seconds"] = time.perf_counter() - start  # after the host sync above: honest on CUDA
+        return result
+
+    def get_weights(self) -> dict[str, Tensor]:
+        """A CPU copy of the model's state_dict: what gets broadcast to the rollout workers."""
+        return _cpu_snapshot(self.model.state_dict())
+
+    def set_weights(self, weights: Mapping[str, Tensor]) -> None:
+        self.model.load_state_dict(weights)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything to resume from (model, optimizer, update counter, shuffling RNG) as a CPU snapshot.
+
+        A snapshot, not views: torch's state_dicts alias the live tensors, and Adam's load_state_dict
+        keeps same-device tensors as they are, so a learner resumed in memory would share (and see
+        the other's updates of) its moments. CPU, so a checkpoint loads on a machine without a GPU.
+        """
+        return _cpu_snapshot({"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
+                              "updates": self.updates, "generator": self.generator.get_state()})
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])  # moves the moments to the parameters' device
+        self.updates = int(state["updates"])
+        self.generator.set_state(state["generator"])
+
+
+def _cpu_snapshot(obj: Any) -> Any:
+    """Deep copy of nested dicts / lists / tuples with every tensor detached, cloned and on the CPU."""
+    if isinstance(obj, Tensor):
+        return obj.detach().cpu().clone()
+    if isinstance(obj, Mapping):
+        return {key: _cpu_snapshot(value) for key, value in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(_cpu_snapshot(value) for value in obj)
+    return obj

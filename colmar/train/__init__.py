@@ -1,0 +1,1 @@
+"""Training: experiment configs, the synchronized PPO loop, checkpoints and tracking."""

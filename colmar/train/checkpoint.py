@@ -1,0 +1,88 @@
+"""Checkpoints: weights, optimizer, counters, RNG states and the config, written atomically.
+
+Files are `checkpoints/ckpt_<iteration>.pt`, loaded with `torch.load(weights_only=True)`
+(no arbitrary pickles), and only the last K are kept.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from colmar.errors import ColmarError
+
+FORMAT = "colmar-checkpoint-v1"
+_NAME = re.compile(r"ckpt_(\d+)\.pt$")
+
+
+class CheckpointError(ColmarError):
+    """A checkpoint file is missing, truncated, foreign or from an incompatible run."""
+
+
+def rng_states() -> dict:
+    numpy_state = np.random.get_state()
+    return {"python": list(random.getstate()[1]), "python_pos": random.getstate()[2],
+            "numpy": torch.from_numpy(numpy_state[1].astype(np.int64)), "numpy_pos": int(numpy_state[2]),
+            "torch": torch.get_rng_state()}
+
+
+def restore_rng_states(states: dict) -> None:
+    random.setstate((3, tuple(states["python"]), states["python_pos"]))
+    np.random.set_state(("MT19937", states["numpy"].numpy().astype(np.uint32), states["numpy_pos"]))
+    torch.set_rng_state(states["torch"])
+
+
+def checkpoint_path(run_dir: str | Path, iteration: int) -> Path:
+    return Path(run_dir) / "checkpoints" / f"ckpt_{iteration:06d}.pt"
+
+
+def list_checkpoints(run_dir: str | Path) -> list[Path]:
+    folder = Path(run_dir) / "checkpoints"
+    if not folder.is_dir():
+        return []
+    return sorted((p for p in folder.iterdir() if _NAME.search(p.name)), key=lambda p: int(_NAME.search(p.name)[1]))
+
+
+def save_checkpoint(run_dir: str | Path, payload: dict, keep: int) -> Path:
+    path = checkpoint_path(run_dir, payload["iteration"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            torch.save({"format": FORMAT, **payload}, handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)  # readers see the old file or the whole new one, never half
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    for old in list_checkpoints(run_dir)[:-keep]:
+        old.unlink()
+    return path
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: checkpoint not found")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # truncated zip, foreign pickle, random bytes...
+        raise CheckpointError(f"{path}: not a readable COLMAR checkpoint ({type(error).__name__}: "
+                              f"{str(error).splitlines()[0][:200]})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a COLMAR checkpoint (expected format {FORMAT!r})")
+    return payload
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path:
+    checkpoints = list_checkpoints(run_dir)
+    if not checkpoints:
+        raise CheckpointError(f"{run_dir}: no checkpoints in {Path(run_dir) / 'checkpoints'}")
+    return checkpoints[-1]

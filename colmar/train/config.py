@@ -1,0 +1,69 @@
+"""The experiment config: one YAML file, strictly validated (see `colmar.config`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from colmar.config import option, section
+from colmar.env.config import EnvConfig
+from colmar.policy.network import PolicyConfig
+
+
+@dataclass(frozen=True)
+class ScenesConfig:
+    train: str = option("procedural-train:64", "scene spec of the training scenes")
+    eval: str = option("procedural-eval:8", "scene spec of the evaluation scenes")
+
+
+@dataclass(frozen=True)
+class PPOSection:
+    lr: float = option(1e-4, "Adam learning rate", low=0.0, high=1.0)
+    clip_coef: float = option(0.1, "PPO ratio clip", low=0.0, high=1.0)
+    gamma: float = option(0.99, "discount", low=0.0, high=1.0)
+    gae_lambda: float = option(0.95, "GAE lambda", low=0.0, high=1.0)
+    ent_coef: float = option(0.01, "entropy bonus weight", low=0.0)
+    vf_coef: float = option(0.5, "value loss weight", low=0.0)
+    update_epochs: int = option(2, "epochs over each batch", low=1)
+    rollout_steps: int = option(128, "steps per fragment (per scene slot)", low=1)
+    num_minibatches: int = option(4, "minibatches per epoch", low=1)
+    max_grad_norm: float = option(0.5, "gradient-norm clip", low=0.0)
+    normalize_advantages: bool = option(True, "normalise advantages per minibatch")
+    clip_vloss: bool = option(False, "clip the value loss like the policy ratio")
+    target_kl: float | None = option(None, "stop an update's epochs early above this approx-KL (null: never)")
+    anneal_lr: bool = option(False, "decay the learning rate linearly to 0 over the run")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    iterations: int = option(1000, "PPO updates to run", low=1)
+    workers: int = option(2, "rollout workers (0: everything in the trainer process)", low=0, high=1024)
+    slots_per_worker: int = option(2, "scene slots (environments) per worker", low=1, high=64)
+    seed: int = option(0, "seeds the policy, the learner and every episode", low=0)
+    device: str = option("auto", "learner device: auto (CUDA when present), cpu or cuda", choices=("auto", "cpu", "cuda"))
+    worker_cpus: float = option(1.0, "CPUs reserved per rollout worker", low=0.0)
+    torch_threads: int = option(1, "torch threads in the trainer and in each worker", low=1, high=256)
+    checkpoint_every: int = option(10, "write a checkpoint every N iterations (and at the end)", low=1)
+    keep_checkpoints: int = option(3, "keep the last K checkpoints", low=1)
+    on_worker_failure: str = option("drop", "a dead worker's fragment is dropped or re-collected",
+                                    choices=("drop", "recollect"))
+    eval_every: int = option(0, "submit an evaluation job every N iterations (0: never)", low=0)
+
+
+@dataclass(frozen=True)
+class TrackingConfig:
+    wandb_mode: str = option("auto", "auto: online with an API key, else offline; or online/offline/disabled",
+                             choices=("auto", "online", "offline", "disabled"))
+    project: str = option("colmar", "W&B project")
+    entity: str | None = option(None, "W&B entity (null: your default)")
+    run_name: str | None = option(None, "W&B run name (null: the run directory's name)")
+    upload_checkpoints: bool = option(True, "log checkpoints as W&B artifacts")
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    env: EnvConfig = section(EnvConfig, "the environment: team, budget, sensor, maps, observations, reward")
+    scenes: ScenesConfig = section(ScenesConfig, "train and eval scene specs")
+    policy: PolicyConfig = section(PolicyConfig, "the shared actor-critic network")
+    ppo: PPOSection = section(PPOSection, "PPO hyperparameters (paper defaults)")
+    train: TrainConfig = section(TrainConfig, "the training loop and runtime")
+    tracking: TrackingConfig = section(TrackingConfig, "Weights & Biases")

@@ -1,0 +1,127 @@
+"""Rollout collection: what one rollout worker does, with no Ray in it.
+
+A `RolloutCollector` hosts S scene slots (`BatchedEnvs`), runs the shared policy
+on the CPU with one batched forward over all S x N agents per step, and returns
+fixed-length time-major `Fragment`s. Every fragment carries the policy version it
+was collected with so the learner can reject stale ones.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from colmar.env import ReconstructionEnv
+from colmar.env.batched import BatchedEnvs
+from colmar.env.primitives import num_primitives
+from colmar.env.reconstruction import REWARD_TERMS
+from colmar.policy import ColmarPolicy
+from colmar.scenes.spec import parse_scene_specs
+from colmar.train.config import ExperimentConfig
+
+
+def build_policy(config: ExperimentConfig) -> ColmarPolicy:
+    return ColmarPolicy(config.policy, config.env.observation.map_size, config.env.observation.pose_history,
+                        num_primitives(config.env.stay_action))
+
+
+def encode_spatial(spatial: np.ndarray) -> np.ndarray:
+    """Spatial channels in [0, 1] as uint8: 4x smaller fragments; one-hot channels stay exact."""
+    return np.rint(spatial * 255.0).astype(np.uint8)
+
+
+def decode_observations(observations: dict[str, np.ndarray], device="cpu") -> dict[str, torch.Tensor]:
+    """Network inputs from stored observations (uint8 spatial back to float in [0, 1])."""
+    spatial = torch.as_tensor(observations["spatial"], device=device)
+    spatial = spatial.float() / 255.0 if spatial.dtype == torch.uint8 else spatial.float()
+    return {"spatial": spatial, "pose": torch.as_tensor(observations["pose"], device=device).float(),
+            "pose_history": torch.as_tensor(observations["pose_history"], device=device).float()}
+
+
+@dataclass
+class Fragment:
+    """T steps of S slots x N agents, time-major with B = S * N columns (slot-major)."""
+
+    observations: dict[str, np.ndarray]  # (T, B, ...), spatial as uint8
+    actions: np.ndarray  # (T, B) int64
+    logprobs: np.ndarray  # (T, B) float32
+    values: np.ndarray  # (T, B) float32
+    rewards: np.ndarray  # (T, B) float32
+    reward_terms: np.ndarray  # (T, B, len(REWARD_TERMS)) float32
+    terminated: np.ndarray  # (T, B) bool
+    truncated: np.ndarray  # (T, B) bool
+    bootstrap_values: np.ndarray  # (T, B) V(final observation) where truncated, else 0
+    last_values: np.ndarray  # (B,) V of the observation after the fragment
+    coverage: np.ndarray  # (T, S) team coverage % per step (map quality)
+    frontier_ratio: np.ndarray  # (T, S)
+    policy_version: int
+    worker_index: int
+    collect_seconds: float
+    episodes: list[dict] = field(default_factory=list)
+
+    @property
+    def agent_steps(self) -> int:
+        return int(self.actions.size)
+
+
+class RolloutCollector:
+    def __init__(self, config: ExperimentConfig, worker_index: int = 0):
+        torch.set_num_threads(config.train.torch_threads)
+        self.config, self.worker_index = config, worker_index
+        sources = parse_scene_specs(config.scenes.train)
+        envs = [ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)]
+        self.envs = BatchedEnvs(envs, base_seed=config.train.seed, worker_index=worker_index)
+        self.model = build_policy(config).eval()
+        self.policy_version = -1
+        self.generator = torch.Generator().manual_seed(config.train.seed * 1_000_003 + worker_index)
+        self.observations = self.envs.reset()
+
+    def set_weights(self, weights: dict[str, torch.Tensor], version: int) -> None:
+        self.model.load_state_dict(weights)
+        self.policy_version = version
+
+    def _act(self, observations: dict[str, np.ndarray]):
+        actions, logprobs, values = self.model.act(decode_observations(observations), self.generator)
+        return actions.numpy(), logprobs.numpy(), values.numpy()
+
+    def collect(self, steps: int) -> Fragment:
+        started = time.perf_counter()
+        slots, agents = self.envs.num_slots, self.envs.num_agents
+        width = slots * agents
+        stored = {key: [] for key in self.observations}
+        arrays = {name: np.zeros((steps, width), np.float32) for name in
+                  ("logprobs", "values", "rewards", "bootstrap_values")}
+        actions = np.zeros((steps, width), np.int64)
+        terminated = np.zeros((steps, width), bool)
+        truncated = np.zeros((steps, width), bool)
+        terms = np.zeros((steps, width, len(REWARD_TERMS)), np.float32)
+        coverage, frontier = np.zeros((steps, slots)), np.zeros((steps, slots))
+        episodes: list[dict] = []
+        for t in range(steps):
+            for key, value in self.observations.items():
+                stored[key].append(encode_spatial(value) if key == "spatial" else value.astype(np.float32))
+            actions[t], arrays["logprobs"][t], arrays["values"][t] = self._act(self.observations)
+            result = self.envs.step(actions[t].reshape(slots, agents))
+            arrays["rewards"][t] = result.rewards.reshape(-1)
+            terminated[t], truncated[t] = result.terminated.reshape(-1), result.truncated.reshape(-1)
+            terms[t] = result.reward_terms.reshape(width, -1)
+            coverage[t], frontier[t] = result.coverage, result.frontier_ratio
+            for slot, final in result.final_observations.items():
+                if result.truncated[slot].any():  # bootstrap the cut-off episode with V(final observation)
+                    _, _, final_values = self._act(final)
+                    arrays["bootstrap_values"][t, slot * agents:(slot + 1) * agents] = final_values
+            for episode in result.finished_episodes:
+                episode["worker"] = self.worker_index
+            episodes.extend(result.finished_episodes)
+            self.observations = result.observations
+        _, _, last_values = self._act(self.observations)
+        return Fragment(
+            observations={key: np.stack(values) for key, values in stored.items()}, actions=actions,
+            logprobs=arrays["logprobs"], values=arrays["values"], rewards=arrays["rewards"], reward_terms=terms,
+            terminated=terminated, truncated=truncated, bootstrap_values=arrays["bootstrap_values"],
+            last_values=last_values.astype(np.float32), coverage=coverage, frontier_ratio=frontier,
+            policy_version=self.policy_version, worker_index=self.worker_index,
+            collect_seconds=time.perf_counter() - started, episodes=episodes)

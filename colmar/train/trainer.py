@@ -1,0 +1,218 @@
+"""The synchronized PPO loop: broadcast -> collect -> update -> log -> checkpoint.
+
+The same loop runs every mode; only the worker pool differs. `LocalWorkers`
+collects in the trainer's own process (`--workers 0`); the Ray pool in
+`cluster/` hosts rollout-worker actors. The learner never sees which.
+
+Run directory:
+    config.yaml        the resolved config
+    metrics.jsonl      one JSON object per iteration
+    checkpoints/       ckpt_<iteration>.pt, the last K
+    wandb/             W&B's offline (or online) run files
+    figures/           `colmar plot` output
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from colmar.config import save_config, to_dict
+from colmar.env.reconstruction import REWARD_TERMS
+from colmar.errors import ColmarError
+from colmar.rl import Learner, PPOConfig, RolloutBatch
+from colmar.train import checkpoint as ckpt
+from colmar.train.config import ExperimentConfig
+from colmar.train.rollouts import Fragment, RolloutCollector, build_policy
+from colmar.train.tracking import Tracker
+
+EPISODE_WINDOW = 20  # episode statistics are running means over the last 20 finished episodes
+
+
+@dataclass
+class Collection:
+    fragments: list[Fragment]
+    events: list[dict] = field(default_factory=list)  # e.g. {"event": "worker_failed", "worker": 1, ...}
+
+
+class WorkerPool(Protocol):
+    def broadcast(self, weights: dict[str, torch.Tensor], version: int) -> None: ...
+
+    def collect(self, steps: int, version: int) -> Collection: ...
+
+    def close(self) -> None: ...
+
+
+class LocalWorkers:
+    """All rollouts in the trainer's process: for debugging, tests and `--workers 0`."""
+
+    def __init__(self, config: ExperimentConfig):
+        self.collector = RolloutCollector(config, worker_index=0)
+
+    def broadcast(self, weights, version: int) -> None:
+        self.collector.set_weights(weights, version)
+
+    def collect(self, steps: int, version: int) -> Collection:
+        return Collection([self.collector.collect(steps)])
+
+    def close(self) -> None:
+        pass
+
+
+def resolve_device(name: str) -> str:
+    if name == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ColmarError("train.device=cuda, but torch sees no CUDA device")
+    return name
+
+
+def batch_from_fragments(fragments: list[Fragment], ppo: PPOConfig) -> RolloutBatch:
+    """Concatenate fragments along the column axis and compute GAE."""
+    def cat(name):
+        return torch.from_numpy(np.concatenate([getattr(f, name) for f in fragments], axis=1))
+    observations = {key: torch.from_numpy(np.concatenate([f.observations[key] for f in fragments], axis=1))
+                    for key in fragments[0].observations}
+    last_values = torch.from_numpy(np.concatenate([f.last_values for f in fragments]))
+    return RolloutBatch.from_time_major(observations, cat("actions"), cat("logprobs"), cat("values"), cat("rewards"),
+                                        cat("terminated"), cat("truncated"), cat("bootstrap_values"), last_values,
+                                        ppo.gamma, ppo.gae_lambda)
+
+
+def _mean(values) -> float | None:
+    values = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.mean(values)) if values else None
+
+
+class Trainer:
+    def __init__(self, config: ExperimentConfig, run_dir: str | Path, resume: bool = False,
+                 pool: WorkerPool | None = None, evaluation_hook=None):
+        self.config, self.run_dir = config, Path(run_dir)
+        self.ppo = PPOConfig(**to_dict(config.ppo))
+        torch.manual_seed(config.train.seed)
+        np.random.seed(config.train.seed)
+        self.device = resolve_device(config.train.device)
+        self.learner = Learner(build_policy(config), self.ppo, self.device, seed=config.train.seed,
+                               total_updates=config.train.iterations)
+        self.iteration, self.env_steps = 0, 0
+        self.episodes: deque[dict] = deque(maxlen=EPISODE_WINDOW)
+        self.run_id = secrets.token_hex(4)
+        if resume:
+            self._resume()
+        else:
+            self._create_run_dir()
+        self.pool = pool
+        self.evaluation_hook = evaluation_hook
+
+    # ------------------------------------------------------------ run directory
+    def _create_run_dir(self) -> None:
+        if (self.run_dir / "metrics.jsonl").exists():
+            raise ColmarError(f"{self.run_dir}: already holds a run; pass --resume {self.run_dir} or another --run-dir")
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        save_config(self.config, self.run_dir / "config.yaml")
+        (self.run_dir / "metrics.jsonl").touch()
+
+    def _resume(self) -> None:
+        payload = ckpt.load_checkpoint(ckpt.latest_checkpoint(self.run_dir))
+        self.learner.load_state_dict(payload["learner"])
+        self.iteration, self.env_steps = int(payload["iteration"]), int(payload["env_steps"])
+        self.run_id = payload["wandb_run_id"]
+        self.episodes.extend(json.loads(payload["episodes_json"]))
+        ckpt.restore_rng_states(payload["rng"])
+        # Iterations logged after that checkpoint are redone: drop them so the log has no duplicates.
+        metrics = self.run_dir / "metrics.jsonl"
+        kept = [line for line in metrics.read_text().splitlines()
+                if line.strip() and json.loads(line)["iteration"] <= self.iteration]
+        metrics.write_text("".join(line + "\n" for line in kept))
+
+    def _save_checkpoint(self) -> Path:
+        payload = {"learner": self.learner.state_dict(), "iteration": self.iteration, "env_steps": self.env_steps,
+                   "rng": ckpt.rng_states(), "config": json.dumps(to_dict(self.config)),
+                   "wandb_run_id": self.run_id, "episodes_json": json.dumps(list(self.episodes))}
+        return ckpt.save_checkpoint(self.run_dir, payload, self.config.train.keep_checkpoints)
+
+    # ------------------------------------------------------------ one iteration
+    def _summarise(self, collection: Collection, stats: dict, collect_seconds: float, iteration_seconds: float,
+                   stale: int) -> dict:
+        fragments = collection.fragments
+        steps = sum(f.agent_steps for f in fragments)
+        for fragment in fragments:
+            self.episodes.extend(fragment.episodes)
+        terms = np.concatenate([f.reward_terms.reshape(-1, len(REWARD_TERMS)) for f in fragments])
+        metrics = {
+            "iteration": self.iteration, "env_steps": self.env_steps,
+            "episode_reward_mean": _mean(e["episode_reward"] for e in self.episodes),
+            "episode_coverage_mean": _mean(e["coverage"] for e in self.episodes),
+            "episodes_finished": sum(len(f.episodes) for f in fragments),
+            "step_reward_mean": float(np.mean(np.concatenate([f.rewards.ravel() for f in fragments]))),
+            **{f"reward_{name}": float(terms[:, i].mean()) for i, name in enumerate(REWARD_TERMS)},
+            "frontier_ratio_mean": float(np.mean(np.concatenate([f.frontier_ratio.ravel() for f in fragments]))),
+            "map_quality_mean": float(np.mean(np.concatenate([f.coverage.ravel() for f in fragments]))),
+            **stats,
+            "env_steps_per_s": steps / collect_seconds if collect_seconds > 0 else 0.0,
+            "collect_seconds": collect_seconds, "iteration_seconds": iteration_seconds,
+            "fragments": len(fragments), "stale_fragments": stale,
+        }
+        for fragment in fragments:
+            metrics[f"worker_{fragment.worker_index}_env_steps_per_s"] = fragment.agent_steps / fragment.collect_seconds
+        if collection.events:
+            metrics["events"] = collection.events
+        return metrics
+
+    def _iterate(self) -> dict:
+        started = time.perf_counter()
+        version = self.learner.updates
+        self.pool.broadcast(self.learner.get_weights(), version)
+        collection = self.pool.collect(self.ppo.rollout_steps, version)
+        collect_seconds = time.perf_counter() - started
+        fresh = [f for f in collection.fragments if f.policy_version == version]
+        stale = len(collection.fragments) - len(fresh)
+        if not fresh:
+            raise ColmarError(f"iteration {self.iteration + 1}: no fragment collected with policy version {version}")
+        collection.fragments = fresh
+        stats = self.learner.update(batch_from_fragments(fresh, self.ppo))
+        self.iteration += 1
+        self.env_steps += sum(f.agent_steps for f in fresh)
+        return self._summarise(collection, stats, collect_seconds, time.perf_counter() - started, stale)
+
+    # ------------------------------------------------------------ the loop
+    def run(self, iterations: int | None = None, show_progress: bool = True) -> list[dict]:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        total = iterations or self.config.train.iterations
+        if self.pool is None:
+            self.pool = LocalWorkers(self.config)
+        tracker = Tracker(self.config.tracking, self.run_dir, self.run_id, to_dict(self.config))
+        logged = []
+        columns = [TextColumn("iteration {task.completed}/{task.total}"), BarColumn(),
+                   TextColumn("{task.fields[status]}"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn()]
+        try:
+            with Progress(*columns, disable=not show_progress) as progress:
+                task = progress.add_task("train", total=total, completed=self.iteration, status="collecting...")
+                while self.iteration < total:
+                    metrics = self._iterate()
+                    with open(self.run_dir / "metrics.jsonl", "a") as handle:
+                        handle.write(json.dumps(metrics) + "\n")
+                    tracker.log(metrics, step=self.iteration)
+                    logged.append(metrics)
+                    reward = metrics["episode_reward_mean"]
+                    progress.update(task, completed=self.iteration, status=(
+                        f"{metrics['env_steps_per_s']:.0f} env-steps/s  reward "
+                        f"{'-' if reward is None else f'{reward:.2f}'}  coverage {metrics['map_quality_mean']:.1f}%"))
+                    if self.iteration % self.config.train.checkpoint_every == 0 or self.iteration == total:
+                        tracker.log_checkpoint(self._save_checkpoint(), self.iteration)
+                    every = self.config.train.eval_every
+                    if self.evaluation_hook is not None and every and self.iteration % every == 0:
+                        self.evaluation_hook(self, ckpt.latest_checkpoint(self.run_dir))
+        finally:
+            tracker.finish()
+            self.pool.close()
+        return logged

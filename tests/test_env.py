@@ -1,0 +1,152 @@
+"""The multi-agent reconstruction environment against PettingZoo's checks and DESIGN.md's step semantics."""
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+from scipy.spatial import cKDTree
+
+from colmar.env import EnvConfig, ReconstructionEnv
+from colmar.env.batched import BatchedEnvs
+from colmar.env.collision import resolve_moves
+from colmar.env.config import ObservationConfig, SensorConfig
+from colmar.env.observations import EGO_CHANNELS
+from colmar.env.primitives import apply_primitives
+from colmar.scenes.procedural import eval_seeds
+from colmar.scenes.spec import parse_scene_spec
+from tests.conftest import shared_scene
+
+SMALL = EnvConfig(num_agents=2, budget=12, sensor=SensorConfig(width=32, height=32),
+                  observation=ObservationConfig(map_size=32))
+ONE_ROOM = "procedural:3:rooms=1"
+
+
+def test_pettingzoo_parallel_api():
+    parallel_api_test(ReconstructionEnv(ONE_ROOM, SMALL), num_cycles=30)
+
+
+def test_pettingzoo_parallel_seed():
+    parallel_seed_test(lambda: ReconstructionEnv(ONE_ROOM, SMALL), num_cycles=8)
+
+
+def test_episode_runs_to_budget_with_reported_terms_and_monotone_coverage():
+    env = ReconstructionEnv(ONE_ROOM, SMALL)
+    observations, _ = env.reset(seed=1)
+    assert set(observations) == {"agent_0", "agent_1"}
+    assert observations["agent_0"]["spatial"].shape == (11, 32, 32)
+    rng = np.random.default_rng(0)
+    coverages, steps = [], 0
+    while env.agents:
+        observations, rewards, terminations, truncations, infos = env.step({a: int(rng.integers(10)) for a in env.agents})
+        steps += 1
+        info = infos["agent_0"]
+        assert set(info["reward_terms"]) == {"coverage", "team", "stagnation", "collision", "crowding"}
+        assert rewards["agent_0"] == pytest.approx(sum(info["reward_terms"].values()))
+        coverages.append(info["coverage"])
+        for space_key, value in observations["agent_1"].items():
+            assert env.observation_space("agent_1")[space_key].contains(value)
+    assert steps == SMALL.budget and all(truncations.values()) and not any(terminations.values())
+    assert np.all(np.diff(coverages) >= 0) and coverages[-1] > 0
+    metrics = env.episode_metrics()
+    assert {"coverage", "coverage_all", "accuracy", "chamfer_cm", "collision_rate"} <= metrics.keys()
+    assert 0 <= metrics["accuracy"] <= 100 and 0 <= metrics["collision_rate"] <= 1
+
+
+def test_move_resolution_does_not_depend_on_agent_order():
+    scene = parse_scene_spec(ONE_ROOM)[0].load()
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        starts = scene.sample_start_poses(4, rng, min_separation=0.31)
+        actions = rng.integers(0, 6, size=4)
+        proposals = apply_primitives(starts, actions, 0.25, np.deg2rad(15), np.deg2rad(45))
+        blocked = resolve_moves(scene, starts[:, :3], proposals[:, :3], 0.15)
+        order = rng.permutation(4)
+        permuted = resolve_moves(scene, starts[order, :3], proposals[order, :3], 0.15)
+        np.testing.assert_array_equal(blocked[order], permuted)
+
+
+def test_teammates_moving_into_each_other_are_both_blocked():
+    scene = parse_scene_spec(ONE_ROOM)[0].load()
+    start = scene.sample_start_poses(1, np.random.default_rng(0))[0]
+    # two agents 0.5 m apart on the x axis, facing each other, both step forward
+    for offset in (np.array([0.25, 0, 0]), np.array([0, 0.25, 0])):
+        a = start[:3] - offset
+        b = start[:3] + offset
+        if scene.in_flight_volume(np.array([a, b])).all():
+            starts = np.array([a, b])
+            proposals = np.array([start[:3] - offset / 5, start[:3] + offset / 5])
+            assert resolve_moves(scene, starts, proposals, 0.15).tolist() == [True, True]
+            return
+    pytest.fail("no free spot found for the constructed case")
+
+
+def _random_walk_never_enters_geometry(scene, steps: int, agents: int, seed: int) -> int:
+    """Primitives + move resolution for `steps` team steps; checked against GT surface samples (not Open3D)."""
+    rng = np.random.default_rng(seed)
+    poses = scene.sample_start_poses(agents, rng)
+    surface = cKDTree(scene.gt_points)
+    spacing = np.sqrt(scene.mesh.area / len(scene.gt_points))  # typical distance between samples
+    blocked_total = 0
+    visited = []
+    for _ in range(steps // agents):
+        proposals = apply_primitives(poses, rng.integers(0, 10, size=agents), 0.25, np.deg2rad(15), np.deg2rad(45))
+        blocked = resolve_moves(scene, poses[:, :3], proposals[:, :3], 0.15)
+        poses = np.where(blocked[:, None], poses, proposals)
+        blocked_total += int(blocked.sum())
+        visited.append(poses[:, :3].copy())
+    positions = np.concatenate(visited)
+    distance, _ = surface.query(positions)
+    assert distance.min() >= 0.15 - 2 * spacing, "an agent came within r of the surface"
+    lo, hi = scene.bounds
+    assert ((positions > lo) & (positions < hi)).all(), "an agent left the scene bounds"
+    return blocked_total
+
+
+@pytest.mark.parametrize("seed", eval_seeds(3))
+def test_ten_thousand_random_steps_stay_out_of_geometry_procedural(seed):
+    scene = parse_scene_spec(f"procedural:{seed}")[0].load()
+    assert _random_walk_never_enters_geometry(scene, 10_000, 4, seed) > 0  # collisions happened and were blocked
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("name", ["living-room.ply", "bathroom.ply"])
+def test_ten_thousand_random_steps_stay_out_of_geometry_shared(name):
+    scene = parse_scene_spec(str(shared_scene(name)), up_axis="y")[0].load()
+    assert _random_walk_never_enters_geometry(scene, 10_000, 4, 0) > 0
+
+
+def test_ego_crop_shows_what_is_ahead_at_the_top():
+    env = ReconstructionEnv(ONE_ROOM, SMALL)
+    env.reset(seed=0)
+    top = np.zeros(env.scene.grid.shape[:2], dtype=np.uint8)
+    pose = env.poses[:1].copy()
+    cell = env.scene.grid.world_to_index(pose[:, :3])[0]
+    for yaw, (dx, dy) in [(0.0, (1, 0)), (np.pi / 2, (0, 1)), (np.pi, (-1, 0))]:
+        top[:] = 0
+        # an occupied strip 1 m ahead of the agent along its heading
+        ahead = cell[:2] + np.array([dx, dy]) * 10
+        top[ahead[0] - 1:ahead[0] + 2, ahead[1] - 1:ahead[1] + 2] = 3
+        pose[0, 3] = yaw
+        crop = env.builder.ego_crops(top, pose)[0]
+        rows, cols = np.nonzero(crop == 3)
+        size = SMALL.observation.map_size
+        assert rows.max() < size / 2 and abs(cols.mean() - (size - 1) / 2) < 1.5
+
+
+def test_batched_envs_reset_in_the_same_step_and_keep_final_observation():
+    envs = [ReconstructionEnv(ONE_ROOM, SMALL), ReconstructionEnv("procedural:4:rooms=2", SMALL)]
+    batch = BatchedEnvs(envs, base_seed=7, worker_index=1)
+    observations = batch.reset()
+    assert observations["spatial"].shape == (4, 11, 32, 32)
+    ended = []
+    rng = np.random.default_rng(0)
+    for step in range(SMALL.budget + 2):
+        result = batch.step(rng.integers(0, 10, size=(2, 2)))
+        assert result.rewards.shape == (2, 2) and result.reward_terms.shape == (2, 2, 5)
+        for slot in result.final_observations:
+            assert result.truncated[slot].all()
+            assert result.final_observations[slot]["spatial"].shape == (2, 11, 32, 32)
+            ended.append((step, slot))
+        assert all(env.agents for env in envs)  # every slot is live again after the step
+    assert {slot for _, slot in ended} == {0, 1}
+    assert len({step for step, _ in ended}) == 2  # staggered: the slots do not end on the same step
+    assert batch.episode_counts == [2, 2]
