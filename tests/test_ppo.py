@@ -221,7 +221,8 @@ def test_pytree_helpers():
     obs = tiny_obs(5)
     idx = torch.tensor([4, 0])
     picked = index_batch(obs, idx)
-    assert torch.equal(picked["state"], obs["state"][idx]) and torch.equal(picked["extra"]["flag"], obs["extra"]["flag"][idx])
+    assert torch.equal(picked["state"], obs["state"][idx])
+    assert torch.equal(picked["extra"]["flag"], obs["extra"]["flag"][idx])
     assert torch.equal(index_batch(obs["state"], idx), obs["state"][idx])
     moved = to_device(obs, "cpu")
     assert moved.keys() == obs.keys() and moved["extra"]["flag"].device.type == "cpu"
@@ -417,3 +418,17 @@ def test_ppo_solves_cartpole():
     steps, score = train_cartpole(config, num_envs=8, max_steps=150_000, target=475.0)
     print(f"\nCartPole-v1: {steps} env steps, eval mean return {score:.1f}, {time.perf_counter() - start:.1f} s")
     assert steps is not None, f"not solved within 150k steps: last 10-episode evaluation {score:.1f}"
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_learner_on_cuda_matches_cpu_and_checkpoints_to_cpu():
+    batch = RolloutBatch.from_time_major(**tiny_batch())  # stays on the CPU: minibatches move
+    cpu, gpu = make_learner(), make_learner()
+    gpu = Learner(gpu.model, gpu.config, device="cuda")
+    cpu_stats, gpu_stats = cpu.update(batch), gpu.update(batch)
+    assert gpu_stats["policy_loss"] == pytest.approx(cpu_stats["policy_loss"], rel=1e-3, abs=1e-5)
+    assert torch.allclose(flat_params(gpu.model).cpu(), flat_params(cpu.model), atol=1e-5)
+    assert all(w.device.type == "cpu" for w in gpu.get_weights().values())
+    resumed = make_learner(seed=1)
+    resumed.load_state_dict(gpu.state_dict())  # a GPU learner's checkpoint resumes on the CPU
+    assert torch.allclose(flat_params(resumed.model), flat_params(gpu.model).cpu())

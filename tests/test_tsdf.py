@@ -155,6 +155,14 @@ def test_extract_mesh_has_uint8_colours_on_the_surface(gt):
     assert np.quantile(gt.distance(np.asarray(mesh.vertices)), 0.99) <= 2 * VOXEL
 
 
+def test_depth_only_render_is_the_same_depth(gt):
+    tsdf = fused(gt, POSE_A)
+    extrinsic = extrinsic_matrix(POSE_A)
+    depth, color = tsdf.render(CAMERA, extrinsic, with_color=False)
+    assert color is None
+    np.testing.assert_array_equal(depth, tsdf.render(CAMERA, extrinsic)[0])
+
+
 def test_uint8_and_float_colour_fuse_alike(gt):
     depth, color, extrinsic = gt.view(POSE_A)
     as_uint8, as_float = TSDFMap(), TSDFMap()

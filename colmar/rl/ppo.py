@@ -113,16 +113,16 @@ def compute_gae(
     """
     rewards = rewards.float()
     values = values.float()
-    terminated = dones_terminated.bool()
-    ended = terminated | truncated.bool()
-    if not (rewards.shape == values.shape == terminated.shape == ended.shape == bootstrap_values.shape):
+    terminated, truncated = dones_terminated.bool(), truncated.bool()
+    ended = terminated | truncated
+    if not (rewards.shape == values.shape == terminated.shape == truncated.shape == bootstrap_values.shape):
         raise ValueError("rewards, values, dones_terminated, truncated and bootstrap_values must all be (T, B)")
     if last_values.shape != values.shape[1:]:
         raise ValueError(f"last_values must be (B,) = {tuple(values.shape[1:])}, got {tuple(last_values.shape)}")
 
     # V'_t for an episode that goes on: the next row of `values`, then last_values after the fragment.
     next_values = torch.cat([values[1:], last_values.float().unsqueeze(0)])
-    next_values = torch.where(ended, bootstrap_values.float(), next_values)  # truncated: V(final obs)
+    next_values = torch.where(truncated, bootstrap_values.float(), next_values)  # time limit: V(final obs)
     next_values = torch.where(terminated, torch.zeros_like(next_values), next_values)  # terminal: 0
     deltas = rewards + gamma * next_values - values
     carry = gamma * lam * (~ended).float()  # episode boundary: no advantage flows backwards
@@ -337,9 +337,7 @@ class Learner:
 
         self.model.train()
         history: list[dict[str, Tensor]] = []  # device tensors: one host sync at the end, not per step
-        epochs = 0
         for _ in range(cfg.update_epochs):
-            epochs += 1
             permutation = torch.randperm(len(batch), generator=self.generator)
             epoch_history = []
             # tensor_split keeps every row even when M is not divisible (sizes differ by at most 1).
@@ -355,15 +353,17 @@ class Learner:
                 self.optimizer.step()
                 epoch_history.append(stats)
             history += epoch_history
-            if cfg.target_kl is not None and torch.stack([s["approx_kl"] for s in epoch_history]).mean() > cfg.target_kl:
+            epoch_kl = torch.stack([s["approx_kl"] for s in epoch_history]).mean()
+            if cfg.target_kl is not None and epoch_kl > cfg.target_kl:  # the policy moved far enough: stop
                 break
         self.updates += 1
 
-        means = {key: torch.stack([s[key] for s in history]).float().mean() for key in history[0]}
-        result = {key: float(value) for key, value in to_device(means, "cpu").items()}
+        keys = list(history[0])
+        means = torch.stack([torch.stack([s[key].float() for key in keys]) for s in history]).mean(0)
+        result = dict(zip(keys, means.cpu().tolist()))
         result["explained_variance"] = explained_variance(batch.values.float().cpu(), batch.returns.float().cpu())
         result["lr"] = lr
-        result["epochs"] = float(epochs)
+        result["epochs"] = float(len(history) // cfg.num_minibatches)
         result["update_seconds"] = time.perf_counter() - start  # after the host sync above: honest on CUDA
         return result
 

@@ -1,0 +1,94 @@
+"""Rollout-worker actors and the pool the trainer drives (DESIGN.md, Distributed runtime).
+
+Each `RolloutWorker` is a restartable Ray actor hosting S scene slots. Once per
+iteration the trainer puts the new weights in the object store with one
+`ray.put` and hands that same reference to every worker, which Ray resolves
+from shared memory. A worker that dies mid-iteration is restarted by Ray; its
+fragment is dropped (or re-collected), the iteration completes with the others,
+and the restarted worker picks up the current weights with its next call.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import ray
+from ray.exceptions import ActorDiedError, ActorUnavailableError, RayActorError
+
+from colmar.config import from_dict, to_dict
+from colmar.train.config import ExperimentConfig
+from colmar.train.rollouts import RolloutCollector
+from colmar.train.trainer import Collection
+
+WORKER_FAILURES = (RayActorError, ActorDiedError, ActorUnavailableError)
+
+
+@ray.remote(max_restarts=-1, max_task_retries=0)
+class RolloutWorker:
+    def __init__(self, config: dict, worker_index: int):
+        self.collector = RolloutCollector(from_dict(ExperimentConfig, config), worker_index)
+
+    def collect(self, weights, version: int, steps: int):
+        if version != self.collector.policy_version:
+            self.collector.set_weights(weights, version)
+        return self.collector.collect(steps)
+
+    def where(self) -> dict:
+        context = ray.get_runtime_context()
+        return {"node_id": context.get_node_id(), "pid": os.getpid()}
+
+
+def ensure_ray(address: str | None, num_cpus: float) -> None:
+    """Connect to `address`, or start a local Ray on loopback with room for the workers."""
+    if ray.is_initialized():
+        return
+    if address:
+        ray.init(address=address, namespace="colmar", log_to_driver=True)
+    else:
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # bind 127.0.0.1 only
+        ray.init(num_cpus=max(1, int(num_cpus + 0.999)), include_dashboard=False, namespace="colmar",
+                 log_to_driver=True)
+
+
+class RayWorkerPool:
+    def __init__(self, config: ExperimentConfig, address: str | None = None):
+        self.config = config
+        ensure_ray(address, config.train.workers * config.train.worker_cpus)
+        plain = to_dict(config)
+        self.workers = [RolloutWorker.options(num_cpus=config.train.worker_cpus, scheduling_strategy="SPREAD")
+                        .remote(plain, index) for index in range(config.train.workers)]
+        self._weights_ref = None
+
+    def broadcast(self, weights, version: int) -> None:
+        self._weights_ref = ray.put(weights)  # one copy in the object store, read by every worker
+        self._version = version
+
+    def _submit(self, index: int, steps: int):
+        return self.workers[index].collect.remote(self._weights_ref, self._version, steps)
+
+    def collect(self, steps: int, version: int) -> Collection:
+        pending = {self._submit(index, steps): index for index in range(len(self.workers))}
+        fragments, events, retried = [], [], set()
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            index = pending.pop(done[0])
+            try:
+                fragments.append(ray.get(done[0]))
+            except WORKER_FAILURES as error:
+                event = {"event": "worker_failed", "worker": index, "error": type(error).__name__,
+                         "time": time.time(), "action": self.config.train.on_worker_failure}
+                events.append(event)
+                if self.config.train.on_worker_failure == "recollect" and index not in retried:
+                    retried.add(index)  # Ray restarts the actor; the retry waits for it
+                    pending[self._submit(index, steps)] = index
+        return Collection(fragments, events)
+
+    def locations(self) -> list[dict]:
+        return ray.get([worker.where.remote() for worker in self.workers])
+
+    def close(self) -> None:
+        for worker in self.workers:
+            ray.kill(worker, no_restart=True)
+        self.workers = []
+        self._weights_ref = None

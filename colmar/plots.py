@@ -1,0 +1,65 @@
+"""Figures: the paper's training-dynamics figure from a run's metrics.jsonl."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from colmar.errors import ColmarError
+
+PANELS = (("entropy", "policy entropy"), ("episode_reward_mean", "mean episode reward"),
+          ("frontier_ratio_mean", "mean frontier ratio"), ("map_quality_mean", "mean map quality (coverage %)"))
+
+
+def read_metrics(run_dir: str | Path) -> list[dict]:
+    path = Path(run_dir) / "metrics.jsonl"
+    if not path.is_file():
+        raise ColmarError(f"{path}: no metrics log (is {run_dir} a run directory?)")
+    rows = []
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if line.strip():
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                raise ColmarError(f"{path}:{number}: not a JSON line") from None
+    if not rows:
+        raise ColmarError(f"{path}: empty; train at least one iteration first")
+    return rows
+
+
+def running_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over up to `window` finite values (NaN-aware)."""
+    out = np.full(len(values), np.nan)
+    for i in range(len(values)):
+        recent = values[max(0, i - window + 1):i + 1]
+        recent = recent[np.isfinite(recent)]
+        if len(recent):
+            out[i] = recent.mean()
+    return out
+
+
+def plot_training(run_dir: str | Path, out: str | Path | None = None, window: int = 10) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = read_metrics(run_dir)
+    iterations = np.array([row["iteration"] for row in rows])
+    figure, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.4))
+    for axis, (key, title) in zip(axes, PANELS):
+        values = np.array([np.nan if row.get(key) is None else row[key] for row in rows], dtype=float)
+        axis.plot(iterations, values, color="0.7", lw=1, label="per update")
+        axis.plot(iterations, running_mean(values, window), color="C0", lw=2, label=f"running mean ({window})")
+        axis.set_title(title)
+        axis.set_xlabel("PPO update")
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    figure.tight_layout()
+    out = Path(out) if out else Path(run_dir) / "figures" / "training_dynamics.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=120)
+    plt.close(figure)
+    return out

@@ -1,0 +1,22 @@
+# Local mode: Ray on this machine, 2 rollout workers, the learner in the trainer process.
+# Demo-sized: a few minutes on 2 CPU cores. Raise train.iterations (or use
+# configs/default.yaml) for real training.
+env:
+  num_agents: 2
+  budget: 64
+  sensor: {width: 48, height: 48}
+  observation: {map_size: 48}
+scenes:
+  train: procedural-train:16
+  eval: procedural-eval:2
+ppo:
+  lr: 3.0e-4
+  rollout_steps: 32
+  num_minibatches: 4
+train:
+  iterations: 8
+  workers: 2
+  slots_per_worker: 1
+  checkpoint_every: 4
+tracking:
+  wandb_mode: auto

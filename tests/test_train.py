@@ -1,0 +1,155 @@
+"""Configs, the single-process training loop, checkpoints, resume and W&B offline files."""
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from colmar.cli import main
+from colmar.config import load_config
+from colmar.errors import ConfigError
+from colmar.plots import plot_training
+from colmar.train import checkpoint as ckpt
+from colmar.train.config import ExperimentConfig
+from colmar.train.trainer import LocalWorkers, Trainer
+from tests.wandb_records import history_rows, read_records, run_files
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+CI = CONFIGS / "ci.yaml"
+
+
+def ci_config(*overrides):
+    return load_config(ExperimentConfig, CI, list(overrides))
+
+
+def read_metrics(run_dir):
+    return [json.loads(line) for line in (Path(run_dir) / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_misspelt_key_fails_before_work_naming_key_file_and_suggestion(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ppo:\n  learning_rate: 3e-4\n")
+    with pytest.raises(ConfigError, match=r"bad\.yaml: ppo\.learning_rate: unknown key"):
+        load_config(ExperimentConfig, bad)
+    bad.write_text("ppo:\n  clip_coeff: 0.2\n")
+    with pytest.raises(ConfigError, match=r"did you mean 'ppo\.clip_coef'"):
+        load_config(ExperimentConfig, bad)
+    with pytest.raises(ConfigError, match=r"env\.sensor\.width: expected an integer"):
+        load_config(ExperimentConfig, None, ["env.sensor.width=wide"])
+    with pytest.raises(ConfigError, match=r"env\.num_agents: 9 is above the maximum 8"):
+        load_config(ExperimentConfig, None, ["env.num_agents=9"])
+    with pytest.raises(ConfigError, match=r"train\.device: 'tpu' is not one of"):
+        load_config(ExperimentConfig, None, ["train.device=tpu"])
+    with pytest.raises(ConfigError, match="not found"):
+        load_config(ExperimentConfig, tmp_path / "missing.yaml")
+
+
+def test_cli_rejects_a_bad_config_with_one_line(tmp_path, capsys):
+    assert main(["train", "--config", str(CI), "--run-dir", str(tmp_path / "run"), "ppo.lrr=1e-3"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "ppo.lrr: unknown key; did you mean 'ppo.lr'?" in error and error.count("\n") == 0
+    assert not (tmp_path / "run").exists()  # failed before any work
+
+
+def test_default_config_holds_the_paper_settings():
+    config = load_config(ExperimentConfig, CONFIGS / "default.yaml")
+    assert (config.env.num_agents, config.env.budget) == (4, 300)
+    ppo = config.ppo
+    assert (ppo.lr, ppo.clip_coef, ppo.gamma, ppo.gae_lambda, ppo.ent_coef, ppo.vf_coef, ppo.update_epochs,
+            ppo.rollout_steps) == (1e-4, 0.1, 0.99, 0.95, 0.01, 0.5, 2, 128)
+    for name in ("ci.yaml", "local.yaml", "cluster.yaml"):
+        load_config(ExperimentConfig, CONFIGS / name)
+
+
+def test_training_writes_run_directory_checkpoints_and_wandb_files(tmp_path):
+    run_dir = tmp_path / "run"
+    Trainer(ci_config(), run_dir).run(show_progress=False)
+    rows = read_metrics(run_dir)
+    assert [row["iteration"] for row in rows] == [1, 2, 3, 4]
+    assert [row["env_steps"] for row in rows] == [32, 64, 96, 128]  # 16 steps x 1 slot x 2 agents
+    for key in ("episode_reward_mean", "entropy", "policy_loss", "value_loss", "approx_kl", "clip_fraction",
+                "frontier_ratio_mean", "map_quality_mean", "env_steps_per_s", "reward_coverage", "reward_team"):
+        assert key in rows[-1]
+    assert rows[-1]["episode_reward_mean"] is not None  # budget 16 = rollout 16: an episode ends every iteration
+    assert [p.name for p in ckpt.list_checkpoints(run_dir)] == ["ckpt_000002.pt", "ckpt_000004.pt"]
+    assert load_config(ExperimentConfig, run_dir / "config.yaml") == ci_config()
+    payload = ckpt.load_checkpoint(ckpt.latest_checkpoint(run_dir))
+    assert payload["iteration"] == 4 and payload["env_steps"] == 128
+    # W&B's own offline run file holds the config, every iteration's metrics and the checkpoint artifact
+    (wandb_file,) = run_files(run_dir)
+    records = read_records(wandb_file)
+    history = history_rows(records)
+    assert [row["_step"] for row in history] == [1, 2, 3, 4]
+    assert history[-1]["entropy"] == pytest.approx(rows[-1]["entropy"])
+    artifacts = [r.artifact for r in records if r.WhichOneof("record_type") == "artifact"]
+    assert artifacts and all(a.type == "model" for a in artifacts)
+    run_record = next(r.run for r in records if r.WhichOneof("record_type") == "run")
+    assert run_record.run_id == payload["wandb_run_id"]
+    assert "env" in {item.key for item in run_record.config.update}
+    assert plot_training(run_dir).is_file()
+
+
+class CrashingPool(LocalWorkers):
+    """Dies on its Nth collection, as a killed trainer would."""
+
+    def __init__(self, config, crash_on: int):
+        super().__init__(config)
+        self.calls, self.crash_on = 0, crash_on
+
+    def collect(self, steps, version):
+        self.calls += 1
+        if self.calls == self.crash_on:
+            raise KeyboardInterrupt("simulated crash")
+        return super().collect(steps, version)
+
+
+def test_resume_continues_counters_and_metrics_without_gap_or_duplicate(tmp_path):
+    run_dir = tmp_path / "run"
+    config = ci_config("train.iterations=6", "train.checkpoint_every=2")
+    trainer = Trainer(config, run_dir, pool=CrashingPool(config, crash_on=4))
+    with pytest.raises(KeyboardInterrupt):
+        trainer.run(show_progress=False)
+    assert [row["iteration"] for row in read_metrics(run_dir)] == [1, 2, 3]  # iteration 3 was never checkpointed
+    resumed = Trainer(config, run_dir, resume=True)
+    assert (resumed.iteration, resumed.env_steps, resumed.learner.updates) == (2, 64, 2)
+    resumed.run(show_progress=False)
+    rows = read_metrics(run_dir)
+    assert [row["iteration"] for row in rows] == [1, 2, 3, 4, 5, 6]
+    assert [row["env_steps"] for row in rows] == [32 * i for i in range(1, 7)]
+    # the same W&B run id continues in a second offline run folder
+    ids = {path.parent.name.rsplit("-", 1)[-1] for path in run_files(run_dir)}
+    assert ids == {ckpt.load_checkpoint(ckpt.latest_checkpoint(run_dir))["wandb_run_id"]}
+
+
+def test_bad_checkpoints_give_clear_errors(tmp_path):
+    good = ckpt.save_checkpoint(tmp_path, {"iteration": 1, "weights": {"w": torch.zeros(3)}}, keep=3)
+    assert ckpt.load_checkpoint(good)["iteration"] == 1
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes(good.read_bytes()[:200])
+    with pytest.raises(ckpt.CheckpointError, match="truncated.pt: not a readable COLMAR checkpoint"):
+        ckpt.load_checkpoint(truncated)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"state_dict": {"w": torch.zeros(2)}}, foreign)
+    with pytest.raises(ckpt.CheckpointError, match="foreign.pt: not a COLMAR checkpoint"):
+        ckpt.load_checkpoint(foreign)
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"\x00not a checkpoint at all")
+    with pytest.raises(ckpt.CheckpointError, match="garbage.pt"):
+        ckpt.load_checkpoint(garbage)
+    with pytest.raises(ckpt.CheckpointError, match="no checkpoints"):
+        ckpt.latest_checkpoint(tmp_path / "empty-run")
+
+
+def test_checkpoints_keep_only_the_last_k(tmp_path):
+    for iteration in range(1, 6):
+        ckpt.save_checkpoint(tmp_path, {"iteration": iteration}, keep=2)
+    assert [p.name for p in ckpt.list_checkpoints(tmp_path)] == ["ckpt_000004.pt", "ckpt_000005.pt"]
+    assert not list((tmp_path / "checkpoints").glob("*.tmp"))
+
+
+def test_refuses_to_overwrite_an_existing_run(tmp_path):
+    run_dir = tmp_path / "run"
+    Trainer(ci_config("train.iterations=1"), run_dir).run(show_progress=False)
+    with pytest.raises(Exception, match="already holds a run"):
+        Trainer(ci_config(), run_dir)
