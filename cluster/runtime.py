@@ -40,10 +40,10 @@ class RolloutWorker:
 
 
 def ensure_ray(address: str | None, num_cpus: float) -> None:
-    """Connect to `address`, or start a local Ray on loopback with room for the workers."""
+    """Connect to `address` (or the cluster a Ray job runs in), else start Ray locally on loopback."""
     if ray.is_initialized():
         return
-    if address:
+    if address or os.environ.get("RAY_ADDRESS"):  # `ray job submit` sets RAY_ADDRESS for the entrypoint
         ray.init(address=address, namespace="colmar", log_to_driver=True)
     else:
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # bind 127.0.0.1 only
@@ -80,9 +80,22 @@ class RayWorkerPool:
                          "time": time.time(), "action": self.config.train.on_worker_failure}
                 events.append(event)
                 if self.config.train.on_worker_failure == "recollect" and index not in retried:
-                    retried.add(index)  # Ray restarts the actor; the retry waits for it
+                    retried.add(index)
+                    self._wait_until_restarted(index)
                     pending[self._submit(index, steps)] = index
         return Collection(fragments, events)
+
+    def _wait_until_restarted(self, index: int, timeout_s: float = 300.0) -> None:
+        # Calls to a restarting actor fail fast with ActorUnavailableError; poll until it answers.
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                ray.get(self.workers[index].where.remote(), timeout=timeout_s)
+                return
+            except WORKER_FAILURES:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
 
     def locations(self) -> list[dict]:
         return ray.get([worker.where.remote() for worker in self.workers])

@@ -232,13 +232,10 @@ def test_render_needing_more_fragments_than_the_warm_up_is_complete(gt, monkeypa
 
 
 def test_raw_open3d_default_scale_drops_the_far_scene(gt):
-    grid, _ = raw_fused(gt, POSE_A)  # Open3D defaults: depth_scale 1000, depth_max 3
-    try:
-        far = np.linalg.norm(grid.extract_point_cloud(weight_threshold=0.5).point.positions.numpy()
-                             - POSE_A.position, axis=1)
-    except RuntimeError:  # nothing fused at all
-        far = np.zeros(0)
-    assert np.count_nonzero(far > 3.0) == 0
+    grid, blocks = raw_fused(gt, POSE_A)  # Open3D defaults: depth_scale 1000, depth_max 3
+    points = grid.extract_point_cloud(weight_threshold=0.5).point.positions.numpy()
+    # Metres read as millimetres: a few blocks around the camera and no room at all.
+    assert blocks.shape[0] < 30 and len(points) < 100
 
 
 def test_metric_depth_fills_the_map_to_the_far_wall(gt):

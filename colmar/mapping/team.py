@@ -42,10 +42,10 @@ class TeamMap:
     def fuse_step(self, depths: np.ndarray, rgbs: np.ndarray, camera: PinholeCamera,
                   extrinsics: np.ndarray) -> FusionResult:
         blocks = [self.tsdf.frustum_blocks(depth, camera, extrinsic) for depth, extrinsic in zip(depths, extrinsics)]
-        before = np.stack([self.tsdf.render(camera, e, b)[0] for e, b in zip(extrinsics, blocks)])
+        before = np.stack([self.tsdf.render(camera, e, b, with_color=False)[0] for e, b in zip(extrinsics, blocks)])
         for depth, rgb, extrinsic, block in zip(depths, rgbs, extrinsics, blocks):
             self.tsdf.integrate(depth, rgb, camera, extrinsic, block)
-        after = np.stack([self.tsdf.render(camera, e, b)[0] for e, b in zip(extrinsics, blocks)])
+        after = np.stack([self.tsdf.render(camera, e, b, with_color=False)[0] for e, b in zip(extrinsics, blocks)])
         newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
         self.frontier = frontier_mask(self.occupancy.state, self.scene.flight_mask, self.min_frontier_cluster)
         return FusionResult(before, after, newly_occupied)

@@ -16,19 +16,20 @@ rendered back from its own pose, over 40 random poses; each pinned by tests/test
   half a voxel towards +x+y+z (86 % of the pixels within 1 voxel); casting from a camera
   moved by that half voxel reads the nearest voxel (99 %).
 - The depth overload of `compute_unique_block_coordinates` reads every 4th pixel, which at
-  64x64 misses about half the blocks (~25 % of the pixels render as holes), and
-  `integrate` reads the nearest depth pixel, so obliquely seen walls at range come out
-  stepped. Frames are fused upsampled (see UPSAMPLE): 96.3 % -> 99.6 % within 2 voxels.
+  64x64 misses about half the blocks (holes; 96.3 % of the pixels within 2 voxels). It is
+  given the frame with each pixel repeated (see TOUCH_REPEAT): 99.5 %.
 - `integrate` skips voxels projecting outside the image, but the zero crossing of an edge
-  pixel's ray needs voxels just outside it: the first/last rows rendered 37-67 % valid.
-  Frames are fused padded by PAD pixels (97-99.7 %).
+  pixel's ray needs voxels just outside it: the first/last rows rendered 7-75 % valid.
+  Frames are fused padded by PAD pixels (95-99.7 %).
 - `ray_cast` keeps a per-grid fragment buffer that grows only after a call overflowed it,
   and that call comes back partial or all zeros ("the first ray_cast is empty"). Every new
   grid is warmed with one large synthetic cast, and a render that could need more
   fragments than any earlier one is cast twice.
-- `ray_cast` builds its range map from `block_coords`, so `render` passes only the active
-  blocks in the view frustum (all blocks is >100x slower on many threads). Each call also
-  copies the whole hash map: ~0.3 us per allocated block, whatever the frustum.
+- `ray_cast` builds its range map from `block_coords`; `render` passes the active blocks
+  in the view frustum (DESIGN.md measured casting all blocks >100x slower; with ~1-3k
+  blocks on one or two cores here both cost the same). Every call also copies the whole
+  hash map, ~0.3 us per allocated block whatever the frustum: 1 ms at 4k blocks, 7 ms
+  at 16k.
 - `extract_point_cloud` / `extract_triangle_mesh` raise on an empty hash map (with blocks
   but no weight above the threshold they return nothing, without error).
 """
@@ -45,6 +46,9 @@ import trimesh
 from colmar.geometry import PinholeCamera
 
 CPU = o3d.core.Device("CPU:0")
+# The warm-up cast below overflows Open3D's fragment buffer on purpose, which it reports
+# as a warning on every new grid; only errors are worth a user's attention.
+o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
 
 # Render range: ray_cast starts each ray at its range-map minimum, so depth_min only
 # has to be positive.
@@ -75,8 +79,8 @@ class TSDFConfig:
     block_resolution: int = 8
     trunc_voxels: float = 8.0
     # Blocks are allocated within this many voxels of each depth sample along its ray; the
-    # TSDF inside them is still truncated at trunc_voxels. 4 instead of 8: 35-45 % fewer
-    # blocks (integrate time, memory, ray_cast's per-block copy), same render and
+    # TSDF inside them is still truncated at trunc_voxels. 4 instead of 8: 33-43 % fewer
+    # blocks (integrate time, memory, ray_cast's per-block copy) at the same render and
     # extraction accuracy (box room and living-room, measured).
     alloc_band_voxels: float = 4.0
     depth_max: float = 8.0
@@ -94,7 +98,7 @@ class TSDFConfig:
 class _CameraTensors:
     render_intrinsic: o3d.core.Tensor  # for ray_cast
     fuse_intrinsic: o3d.core.Tensor  # for integrate, of the PAD-padded frame
-    touch_intrinsic: o3d.core.Tensor  # for the block search, of the padded frame repeated
+    touch_intrinsic: o3d.core.Tensor  # for the block search, of the padded frame repeated (half a pixel is moot)
     frustum_tangents: np.ndarray  # (4,) tan of the right, left, bottom, top image bounds
     fragments_per_block: int  # upper bound of range-map fragments one block can take
 
@@ -217,7 +221,7 @@ class TSDFMap:
 
     # ------------------------------------------------------------------ fusion
     def frustum_blocks(self, depth: np.ndarray, camera: PinholeCamera, extrinsic: np.ndarray) -> o3d.core.Tensor:
-        """(M, 3) int32 coordinates of the blocks within the truncation band of a depth frame's rays."""
+        """(M, 3) int32 blocks within alloc_band_voxels of a depth frame's samples, along their rays."""
         padded = self._padded_depth(depth, camera)
         if padded is None:
             return _empty_block_coords(self.device)
@@ -269,7 +273,7 @@ class TSDFMap:
         return o3d.core.Tensor(np.ascontiguousarray(keys[inside]), device=self.device)
 
     def _ray_cast(self, block_coords: o3d.core.Tensor, camera: PinholeCamera, extrinsic: o3d.core.Tensor,
-                  attributes: list[str]):
+                  attributes: list[str]) -> o3d.t.geometry.TensorMap:
         return self._grid.ray_cast(
             block_coords, self._camera(camera).render_intrinsic, extrinsic, camera.width, camera.height,
             render_attributes=attributes, depth_scale=1.0, depth_min=RENDER_DEPTH_MIN,

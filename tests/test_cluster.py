@@ -1,0 +1,165 @@
+"""The Ray runtime against real Ray: local workers, a 2-node cluster, worker deaths, job submission."""
+
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import ray
+from ray.cluster_utils import Cluster
+
+from cluster.runtime import RayWorkerPool
+from colmar.config import load_config
+from colmar.train.config import ExperimentConfig
+from colmar.train.trainer import Trainer
+
+REPO = Path(__file__).resolve().parents[1]
+CI = REPO / "configs" / "ci.yaml"
+# Ray 2.60 clusters use token auth; clients read ~/.ray/auth_token only with RAY_AUTH_MODE=token.
+ENV = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "WANDB_MODE": "offline", "RAY_AUTH_MODE": "token",
+       "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+
+
+def ci_config(*overrides):
+    return load_config(ExperimentConfig, CI, ["train.workers=2", *overrides])
+
+
+def read_metrics(run_dir):
+    return [json.loads(line) for line in (Path(run_dir) / "metrics.jsonl").read_text().splitlines()]
+
+
+@pytest.fixture
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, namespace="colmar")
+    yield
+    ray.shutdown()
+
+
+def test_local_two_worker_training_writes_checkpoints_and_metrics(local_ray, tmp_path):
+    config = ci_config()
+    pool = RayWorkerPool(config)
+    assert len({where["pid"] for where in pool.locations()}) == 2
+    Trainer(config, tmp_path / "run", pool=pool).run(show_progress=False)
+    rows = read_metrics(tmp_path / "run")
+    assert [row["iteration"] for row in rows] == [1, 2, 3, 4]
+    assert all(row["fragments"] == 2 and row["stale_fragments"] == 0 for row in rows)
+    assert {"worker_0_env_steps_per_s", "worker_1_env_steps_per_s"} <= rows[-1].keys()
+    assert rows[-1]["env_steps"] == 4 * 2 * 16 * 2  # iterations x workers x steps x agents
+    assert len(list((tmp_path / "run" / "checkpoints").glob("ckpt_*.pt"))) == 2
+
+
+def test_two_node_cluster_runs_workers_on_both_nodes(tmp_path):
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
+    cluster.add_node(num_cpus=1)
+    try:
+        ray.init(address=cluster.address, namespace="colmar")
+        cluster.wait_for_nodes()
+        config = ci_config("train.iterations=1")
+        pool = RayWorkerPool(config)
+        nodes = {where["node_id"] for where in pool.locations()}
+        assert len(nodes) == 2
+        Trainer(config, tmp_path / "run", pool=pool).run(show_progress=False)
+        assert read_metrics(tmp_path / "run")[-1]["fragments"] == 2
+    finally:
+        ray.shutdown()
+        cluster.shutdown()
+
+
+class KillDuringCollection(RayWorkerPool):
+    """Kills worker 1 in the middle of iteration 2's collection, by the given method."""
+
+    def __init__(self, config, method):
+        super().__init__(config)
+        self.method, self.calls = method, 0
+
+    def collect(self, steps, version):
+        self.calls += 1
+        if self.calls == 2:
+            victim = self.workers[1]
+            if self.method == "ray.kill":
+                threading.Timer(0.5, lambda: ray.kill(victim, no_restart=False)).start()
+            else:  # a hard exit inside the actor process, 0.5 s into the collection
+                ray.get(victim.__ray_call__.remote(
+                    lambda actor: threading.Timer(0.5, os._exit, (1,)).start() or True))
+        return super().collect(steps, version)
+
+
+@pytest.mark.parametrize("method", ["ray.kill", "os._exit"])
+def test_killed_worker_is_logged_dropped_and_comes_back(local_ray, tmp_path, method):
+    config = ci_config("train.iterations=7", "ppo.rollout_steps=48", "env.budget=48")
+    Trainer(config, tmp_path / "run", pool=KillDuringCollection(config, method)).run(show_progress=False)
+    rows = read_metrics(tmp_path / "run")
+    assert [row["iteration"] for row in rows] == list(range(1, 8))
+    failed = rows[1]
+    assert failed["fragments"] == 1 and failed["events"][0]["event"] == "worker_failed"
+    assert failed["events"][0]["worker"] == 1
+    # While Ray restarts the actor its calls fail fast and are dropped; then it delivers again,
+    # collecting with the weights of the current iteration (stale fragments would be rejected).
+    assert rows[-1]["fragments"] == 2 and rows[-1]["stale_fragments"] == 0
+
+
+def test_recollect_mode_fetches_the_lost_fragment_again(local_ray, tmp_path):
+    config = ci_config("train.iterations=2", "train.on_worker_failure=recollect", "ppo.rollout_steps=48",
+                       "env.budget=48")
+    Trainer(config, tmp_path / "run", pool=KillDuringCollection(config, "ray.kill")).run(show_progress=False)
+    rows = read_metrics(tmp_path / "run")
+    assert rows[1]["fragments"] == 2 and rows[1]["events"][0]["action"] == "recollect"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_ray_start_head_and_job_submit_succeeds(tmp_path):
+    port, dashboard = _free_port(), _free_port()
+    ray_bin = shutil.which("ray", path=ENV["PATH"])
+    subprocess.run([ray_bin, "start", "--head", f"--port={port}", "--num-cpus=2", "--dashboard-host=127.0.0.1",
+                    f"--dashboard-port={dashboard}", "--disable-usage-stats"], check=True, env=ENV,
+                   capture_output=True, timeout=180)
+    try:
+        address = f"http://127.0.0.1:{dashboard}"
+        run_dir = tmp_path / "job-run"
+        submitted = subprocess.run(
+            [ray_bin, "job", "submit", "--address", address, "--working-dir", str(REPO), "--",
+             "python", "-m", "colmar", "train", "--config", "configs/ci.yaml", "--workers", "1", "--iterations", "2",
+             "--run-dir", str(run_dir), "--quiet"], env=ENV, capture_output=True, text=True, timeout=600)
+        assert submitted.returncode == 0, submitted.stdout[-3000:] + submitted.stderr[-3000:]
+        job_id = next(line.split("'")[1] for line in submitted.stdout.splitlines() if "submitted successfully" in line)
+        status = subprocess.run([ray_bin, "job", "status", "--address", address, job_id], env=ENV,
+                                capture_output=True, text=True, timeout=60)
+        plain = re.sub(r"\x1b\[[0-9;]*m", "", status.stdout)
+        assert f"Job '{job_id}' succeeded" in plain, plain
+        assert [row["iteration"] for row in read_metrics(run_dir)] == [1, 2]
+    finally:
+        subprocess.run([ray_bin, "stop", "--force"], env=ENV, capture_output=True, timeout=120)
+
+
+def test_killed_trainer_resumes_to_the_same_final_iteration(tmp_path):
+    run_dir = tmp_path / "run"
+    command = [sys.executable, "-m", "colmar", "train", "--config", str(CI), "--workers", "0", "--iterations", "6",
+               "--quiet", "train.checkpoint_every=1"]
+    trainer = subprocess.Popen([*command, "--run-dir", str(run_dir)], env=ENV, cwd=REPO,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    metrics = run_dir / "metrics.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (metrics.exists() and len(metrics.read_text().splitlines()) >= 3):
+        time.sleep(0.2)
+    os.killpg(trainer.pid, signal.SIGKILL)
+    trainer.wait()
+    assert len(read_metrics(run_dir)) < 6
+    resumed = subprocess.run([sys.executable, "-m", "colmar", "train", "--resume", str(run_dir), "--iterations", "6",
+                              "--quiet"], env=ENV, cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    rows = read_metrics(run_dir)
+    assert [row["iteration"] for row in rows] == [1, 2, 3, 4, 5, 6]
+    assert [row["env_steps"] for row in rows] == [32 * i for i in range(1, 7)]
