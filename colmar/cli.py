@@ -92,7 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
                                   formatter_class=argparse.RawDescriptionHelpFormatter,
                                   epilog="env overrides: key.path=value on the env config, e.g. sensor.width=32 "
                                          "reward.penalties=false")
-    rollout.add_argument("--method", default="random", help="random (default)")
+    rollout.add_argument("--method", default="random",
+                         help="random (default), greedy, frontier, or oracle (a reference with GT access)")
     _add_scene_flags(rollout)
     rollout.add_argument("--agents", type=int, default=2, help="team size N (default 2)")
     rollout.add_argument("--budget", type=int, default=100, help="steps per agent T (default 100)")
@@ -100,6 +101,30 @@ def build_parser() -> argparse.ArgumentParser:
     rollout.add_argument("--json", action="store_true", help="last line: the episode's results.jsonl row")
     rollout.add_argument("overrides", nargs="*", metavar="key.path=value")
     rollout.set_defaults(handler=_rollout)
+
+    evaluate = commands.add_parser(
+        "evaluate", help="the fixed evaluation protocol: methods x scenes x N x T x seeds, tables and figures",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="writes OUT/results.jsonl (one row per episode, as `rollout --json`), curves.jsonl, summary.csv,\n"
+               "tables.md, protocol.json and figures/coverage_*.png; the same command writes the same files.\n"
+               "env overrides: key.path=value on the env config, e.g. sensor.width=32\n"
+               "example:\n  colmar evaluate --methods random,greedy,frontier --scenes procedural-eval:4 "
+               "--agents 1,2,4 --budget 100 --seeds 3 --out eval")
+    evaluate.add_argument("--methods", default="random,greedy,frontier",
+                          help="comma list of random, greedy, frontier, oracle (reference, GT access) "
+                               "(default: random,greedy,frontier)")
+    evaluate.add_argument("--scenes", default="procedural-eval:4", help="scene spec (default: procedural-eval:4)")
+    evaluate.add_argument("--agents", default="2", help="comma list of team sizes N (default 2)")
+    evaluate.add_argument("--budget", default="100", help="comma list of budgets T, steps per agent (default 100)")
+    evaluate.add_argument("--seeds", default="3", help="a count K (seeds 0..K-1) or a comma list (default 3)")
+    evaluate.add_argument("--out", required=True, help="output folder")
+    evaluate.add_argument("--workers", type=int, default=0,
+                          help="0 runs in this process; K > 0 runs episodes as Ray tasks on K CPUs "
+                               "(or on the cluster at RAY_ADDRESS)")
+    evaluate.add_argument("--no-figures", action="store_true", help="skip the coverage figures")
+    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluate.add_argument("overrides", nargs="*", metavar="key.path=value")
+    evaluate.set_defaults(handler=_evaluate)
 
     env_bench = bench_commands.add_parser("env", help="agent-steps/s and the ratio to a plain-Open3D floor")
     _add_scene_flags(env_bench)
@@ -109,9 +134,23 @@ def build_parser() -> argparse.ArgumentParser:
     env_bench.add_argument("--json", action="store_true")
     env_bench.set_defaults(handler=_bench_env)
 
+    rollout_bench = bench_commands.add_parser("rollout", help="collection throughput of 1 vs 2 Ray workers, "
+                                                            "learner time, object-store memory")
+    rollout_bench.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    rollout_bench.add_argument("--iterations", type=int, default=50)
+    rollout_bench.add_argument("--steps", type=int, default=32, help="fragment length (default 32)")
+    rollout_bench.add_argument("--slots", type=int, default=2, help="scene slots per worker (default 2)")
+    rollout_bench.add_argument("--agents", type=int, default=2)
+    rollout_bench.add_argument("--address", default=None, help="Ray address (default: local)")
+    rollout_bench.add_argument("--json", action="store_true")
+    rollout_bench.add_argument("overrides", nargs="*", metavar="key.path=value")
+    rollout_bench.set_defaults(handler=_bench_rollout)
+
     demo = commands.add_parser("demo", help="the main job at demo size; prints where its results are")
     demo.add_argument("--out", default="demo-output", help="output folder (default: demo-output)")
-    demo.add_argument("--scene", default="procedural:1", help="scene spec (default: procedural:1)")
+    demo.add_argument("--scene", default="procedural:1", help="scene of the simulation overview (default: procedural:1)")
+    demo.add_argument("overrides", nargs="*", metavar="key.path=value",
+                      help="overrides of the training config (configs/local.yaml), e.g. train.iterations=50")
     demo.set_defaults(handler=_demo)
     return parser
 
@@ -189,6 +228,20 @@ def _rollout(args) -> int:
     return 0
 
 
+def _evaluate(args) -> int:
+    from colmar.config import load_config
+    from colmar.env import EnvConfig
+    from colmar.eval import run_evaluation
+
+    config = load_config(EnvConfig, None, list(args.overrides))
+    result = run_evaluation(args.methods, args.scenes, args.agents, args.budget, args.seeds, args.out,
+                            workers=args.workers, config=config, show_progress=not args.quiet,
+                            figures=not args.no_figures)
+    print(result["paths"]["tables.md"].read_text())
+    print(f"wrote {args.out}: {', '.join(sorted(p.name for p in result['paths'].values()))}")
+    return 0
+
+
 def _bench_sensing(args) -> int:
     from colmar.bench.sensing import run_sensing_benchmark
 
@@ -199,6 +252,12 @@ def _bench_env(args) -> int:
     from colmar.bench.env import run_env_benchmark
 
     return run_env_benchmark(args)
+
+
+def _bench_rollout(args) -> int:
+    from colmar.bench.rollout import run_rollout_benchmark
+
+    return run_rollout_benchmark(args)
 
 
 def _demo(args) -> int:

@@ -1,8 +1,10 @@
-"""`colmar demo`: the main pipeline at demo size.
+"""`colmar demo` (what `make demo` runs): the main job at demo size.
 
-Today this is the simulation core end to end: load a procedural scene, fly a
-camera through its flight volume, fuse depth into the shared TSDF and occupancy
-maps, and write the TSDF mesh, a picture and a JSON summary.
+1. a look at the simulation: one camera flies through a procedural scene and fuses
+   the shared TSDF and occupancy maps (overview.png, tsdf_mesh.ply);
+2. local training with 2 Ray rollout workers on procedural scenes (configs/local.yaml);
+3. an evaluation of the trained policy against the baselines on held-out scenes.
+Everything lands in one folder, and the last line says where.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 TURN_STEPS = 24  # 15-degree yaw steps: one full turn per waypoint
+DEMO_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "local.yaml"
 
 
 def demo_trajectory(scene, waypoints: int, rng: np.random.Generator) -> np.ndarray:
@@ -36,15 +39,17 @@ def _draw_overview(path: Path, scene, rgb, depth, top_down, trajectory, tsdf_poi
     from colmar.mapping.occupancy import TOP_FREE, TOP_FRONTIER, TOP_OCCUPIED, TOP_UNKNOWN
 
     palette = np.zeros((4, 3))
-    palette[[TOP_UNKNOWN, TOP_FREE, TOP_FRONTIER, TOP_OCCUPIED]] = [[1, 1, 1], [0.68, 0.85, 0.95], [0.1, 0.7, 0.2], [0.85, 0.1, 0.1]]
+    palette[[TOP_UNKNOWN, TOP_FREE, TOP_FRONTIER, TOP_OCCUPIED]] = [[1, 1, 1], [0.68, 0.85, 0.95], [0.1, 0.7, 0.2],
+                                                                    [0.85, 0.1, 0.1]]
     figure, axes = plt.subplots(1, 4, figsize=(18, 4.6))
     axes[0].imshow(rgb)
     axes[0].set_title("RGB of the first view")
     shown = axes[1].imshow(np.where(depth > 0, depth, np.nan), cmap="viridis")
     figure.colorbar(shown, ax=axes[1], label="z-depth (m)")
     axes[1].set_title("depth of the first view")
-    extent = [scene.grid.origin[0], scene.grid.origin[0] + scene.grid.shape[0] * scene.grid.cell_size,
-              scene.grid.origin[1], scene.grid.origin[1] + scene.grid.shape[1] * scene.grid.cell_size]
+    grid = scene.grid
+    extent = [grid.origin[0], grid.origin[0] + grid.shape[0] * grid.cell_size,
+              grid.origin[1], grid.origin[1] + grid.shape[1] * grid.cell_size]
     axes[2].imshow(top_down.T, origin="lower", extent=extent, cmap=ListedColormap(palette), vmin=0, vmax=3,
                    interpolation="nearest")
     axes[2].plot(trajectory[:, 0], trajectory[:, 1], "k.-", lw=0.8, ms=3)
@@ -61,7 +66,8 @@ def _draw_overview(path: Path, scene, rgb, depth, top_down, trajectory, tsdf_poi
     plt.close(figure)
 
 
-def run_demo(args) -> int:
+def simulation_overview(scene_spec: str, out: Path) -> dict:
+    """Fly one camera through a scene, fuse every view, write overview.png and tsdf_mesh.ply."""
     from rich.progress import Progress
 
     from colmar.geometry import PinholeCamera, extrinsic_matrices
@@ -69,35 +75,86 @@ def run_demo(args) -> int:
     from colmar.mapping.tsdf import TSDFConfig, TSDFMap
     from colmar.scenes.spec import parse_scene_spec
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    started = time.perf_counter()
-    scene = parse_scene_spec(args.scene)[0].load()
+    scene = parse_scene_spec(scene_spec)[0].load()
     camera = PinholeCamera(128, 96, 90.0, 8.0)
     tsdf, occupancy = TSDFMap(TSDFConfig()), OccupancyGrid(scene.grid)
     poses = demo_trajectory(scene, waypoints=6, rng=np.random.default_rng(0))
     extrinsics = extrinsic_matrices(poses)
-    first_rgb = first_depth = None
+    first = None
     with Progress(transient=True) as progress:
         task = progress.add_task(f"flying through {scene.name}", total=len(poses))
         for extrinsic in extrinsics:
             depth, rgb = scene.renderer.render(camera, extrinsic[None])
-            if first_rgb is None:
-                first_rgb, first_depth = rgb[0], depth[0]
+            first = first or (rgb[0], depth[0])
             tsdf.integrate(depth[0], rgb[0], camera, extrinsic)
             occupancy.integrate(depth[0], camera, extrinsic)
             progress.advance(task)
     frontier = frontier_mask(occupancy.state, scene.flight_mask)
-    band = top_down(occupancy.state, frontier, *scene.flight_band)
     points, colors = tsdf.extract_point_cloud()
-    mesh = tsdf.extract_mesh()
-    mesh.export(out / "tsdf_mesh.ply")
-    _draw_overview(out / "overview.png", scene, first_rgb, first_depth, band, poses, points, colors)
-    summary = {"scene": scene.name, "views": len(poses), "tsdf_blocks": tsdf.num_blocks,
-               "tsdf_points": int(len(points)), "tsdf_mesh_triangles": int(len(mesh.faces)),
-               "frontier_ratio": round(frontier_ratio(occupancy.state, frontier, scene.flight_mask), 4),
-               "seconds": round(time.perf_counter() - started, 2)}
+    tsdf.extract_mesh().export(out / "tsdf_mesh.ply")
+    _draw_overview(out / "overview.png", scene, *first, top_down(occupancy.state, frontier, *scene.flight_band),
+                   poses, points, colors)
+    return {"scene": scene.name, "views": len(poses), "tsdf_points": int(len(points)),
+            "frontier_ratio": round(frontier_ratio(occupancy.state, frontier, scene.flight_mask), 4)}
+
+
+def train_locally(out: Path, overrides: list[str]):
+    from colmar.config import load_config
+    from colmar.train.config import ExperimentConfig
+    from colmar.train.run import make_pool
+    from colmar.train.trainer import Trainer
+
+    config = load_config(ExperimentConfig, DEMO_CONFIG, overrides)
+    trainer = Trainer(config, out / "run", pool=make_pool(config))
+    trainer.run()
+    return config, trainer
+
+
+def evaluate_demo(config, checkpoint: Path, out: Path) -> list[dict]:
+    from rich.progress import Progress
+
+    from colmar.rollout import run_episode
+    from colmar.scenes.spec import parse_scene_specs
+
+    methods = [f"ckpt:{checkpoint}@colmar", "random"]
+    sources = parse_scene_specs(config.scenes.eval)
+    rows = []
+    with Progress(transient=True) as progress:
+        task = progress.add_task("evaluating", total=len(methods) * len(sources) * 2 * config.env.budget)
+        for method in methods:
+            for source in sources:
+                for seed in range(2):
+                    rows.append(run_episode(method, [source], config.env, seed, lambda: progress.advance(task)))
+    with open(out / "results.jsonl", "w") as handle:
+        handle.writelines(json.dumps(row) + "\n" for row in rows)
+    return rows
+
+
+def run_demo(args) -> int:
+    from colmar.plots import plot_training
+
+    out = Path(args.out)
+    if (out / "run" / "metrics.jsonl").exists():
+        from colmar.errors import ColmarError
+
+        raise ColmarError(f"{out} already holds a demo; pass --out to another folder or delete it")
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    print("1/3 simulation: one camera through a procedural scene")
+    overview = simulation_overview(args.scene, out)
+    print("2/3 training: 2 rollout workers on Ray, the learner in this process")
+    config, trainer = train_locally(out, list(args.overrides))
+    plot_training(out / "run")
+    print("3/3 evaluation: the trained policy against the baselines on held-out scenes")
+    rows = evaluate_demo(config, trainer.run_dir / "checkpoints" / f"ckpt_{trainer.iteration:06d}.pt", out)
+    by_method = {}
+    for row in rows:
+        by_method.setdefault(row["method"].split("@")[-1], []).append(row["coverage"])
+    summary = {"overview": overview, "iterations": trainer.iteration, "agent_steps": trainer.env_steps,
+               "coverage_by_method": {k: round(float(np.mean(v)), 2) for k, v in by_method.items()},
+               "seconds": round(time.perf_counter() - started, 1)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(json.dumps(summary))
-    print(f"results in {out.resolve()}: overview.png, tsdf_mesh.ply, summary.json")
+    print(f"results in {out.resolve()}: overview.png, run/ (metrics, checkpoints, W&B files, "
+          f"figures/training_dynamics.png), results.jsonl, summary.json")
     return 0

@@ -13,6 +13,11 @@ ROW_KEYS = ("method", "scene", "agents", "budget", "seed", "coverage", "coverage
 
 def run_episode(method: str, scenes, config: EnvConfig, seed: int, progress=None) -> dict:
     """Run one episode with fixed start poses for (scene, seed); returns the evaluation row."""
+    return run_episode_with_curve(method, scenes, config, seed, progress)[0]
+
+
+def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, progress=None) -> tuple[dict, list]:
+    """`run_episode`, plus the episode's coverage curve (coverage % after each step, 4 decimals)."""
     policy = make_policy(method)
     env = ReconstructionEnv(scenes, config)
     observations, _ = env.reset(seed=seed, options={"scene_index": 0})
@@ -26,5 +31,6 @@ def run_episode(method: str, scenes, config: EnvConfig, seed: int, progress=None
            "seed": seed, **{k: metrics[k] for k in ("coverage", "coverage_all", "accuracy", "chamfer_cm",
                                                     "collision_rate")},
            "coverage_auc": coverage_curve_auc(env.coverage_curve), "steps": env.step_count}
+    curve = [round(float(value), 4) for value in env.coverage_curve]
     env.close()
-    return {key: (round(float(value), 4) if isinstance(value, float) else value) for key, value in row.items()}
+    return {key: (round(float(value), 4) if isinstance(value, float) else value) for key, value in row.items()}, curve

@@ -1,5 +1,5 @@
 # The learning check of the test suite: one small room, one agent, T = 32, 32x32 depth,
-# lr 3e-4, at most 20k agent-steps (78 updates of 4 slots x 64 steps).
+# lr 3e-4: 40 updates of 4 slots x 64 steps = 10,240 agent-steps (the issue allows 20k).
 env:
   num_agents: 1
   budget: 32
@@ -21,9 +21,9 @@ ppo:
   update_epochs: 4
   ent_coef: 0.005
 train:
-  iterations: 78
+  iterations: 40
   workers: 0
   slots_per_worker: 4
-  checkpoint_every: 78
+  checkpoint_every: 40
 tracking:
   wandb_mode: disabled

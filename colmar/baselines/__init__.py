@@ -1,7 +1,9 @@
 """Policies behind one interface: baselines and (later) learned checkpoints.
 
 A policy maps the environment's current state to one primitive per live agent.
-Methods are named the same way everywhere: `random` (more join as they land).
+Methods are named the same way everywhere: `random`, `greedy` (map information gain),
+`frontier` (coordinated frontier exploration) and `oracle` (greedy with GT access: a
+reference, not a baseline). Learned checkpoints (`ckpt:PATH[@label]`) are not wired in yet.
 """
 
 from __future__ import annotations
@@ -36,10 +38,41 @@ class RandomPolicy:
         return {agent: int(self._rng.integers(env.action_space(agent).n)) for agent in env.agents}
 
 
-METHODS = {"random": RandomPolicy}
+def _greedy():
+    from colmar.baselines.greedy import GreedyPolicy
+    return GreedyPolicy()
+
+
+def _frontier():
+    from colmar.baselines.frontier import FrontierPolicy
+    return FrontierPolicy()
+
+
+def _oracle():
+    from colmar.baselines.oracle import OraclePolicy
+    return OraclePolicy()
+
+
+METHODS = {"random": RandomPolicy, "greedy": _greedy, "frontier": _frontier, "oracle": _oracle}
+# Methods that read ground truth: references, never baselines; tables label them so.
+REFERENCE_METHODS = {"oracle": "oracle (reference, GT access)"}
+
+
+def method_label(method: str) -> str:
+    """How tables name a method."""
+    return REFERENCE_METHODS.get(method, method)
+
+
+def check_method(method: str) -> None:
+    """Raise ColmarError unless `method` names a known policy."""
+    if method in METHODS:
+        return
+    if method.startswith("ckpt:"):
+        raise ColmarError(f"unknown method {method!r}: learned checkpoints (ckpt:PATH[@label]) are not supported yet; "
+                          f"available: {', '.join(sorted(METHODS))}")
+    raise ColmarError(f"unknown method {method!r}; available: {', '.join(sorted(METHODS))}")
 
 
 def make_policy(method: str) -> Policy:
-    if method not in METHODS:
-        raise ColmarError(f"unknown method {method!r}; available: {', '.join(sorted(METHODS))}")
+    check_method(method)
     return METHODS[method]()

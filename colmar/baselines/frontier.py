@@ -1,0 +1,307 @@
+"""Coordinated frontier exploration (Yamauchi; Burgard et al.'s coordination) on the team map.
+
+Planning (per agent, on the CURRENT TEAM MAP; no ground truth):
+
+- Frontier clusters: `team_map.frontier` (known-free flight cells with an unknown
+  neighbour) minus cells this agent gave up on, labelled 26-connected; clusters under
+  `min_cluster` (5) cells are ignored.
+- Path cost: Dijkstra over the known-FREE cells of the flight volume, 26-connected,
+  edge length in metres; the cost of a cluster is its nearest cell's.
+- Utility = size / (path cost + 0.5 m). Agents plan one after another, and a cluster
+  that holds, or lies within 1 m of, a teammate's current goal is excluded (unless
+  nothing else is left). On a periodic replan the agent's current cluster gets a 1.5x
+  hysteresis bonus so targets do not flicker.
+
+Acting (one primitive per step):
+
+- Travel: the waypoint is the path cell ~0.3 m ahead of the closest path cell. If its
+  bearing is off by more than 22.5 deg, yaw toward it; otherwise climb/descend when it
+  is more than 0.12 m above/below, else move forward. A blocked move (the env's own
+  collision check `blocked_by_scene` plus teammates' chosen paths, a local proximity
+  check) falls back to the strafe/vertical move that best closes the distance, then to
+  a turn and a replan.
+- Near the goal (within 0.3 m): face the unknown cells next to the frontier around the
+  goal (yaw, then pitch, to within 8 deg). If the goal is still a frontier once faced, the
+  agent gives up on that part of the cluster (cells within 0.5 m of the goal) and replans.
+- Replan every `replan_every` (10) steps, when the goal is no longer a frontier cell,
+  when the path ends, or after a blocked move. With no reachable cluster the agent turns
+  in place to look around.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from colmar.baselines.greedy import candidate_poses, candidate_validity
+from colmar.env.primitives import PRIMITIVES, wrap_angle
+from colmar.mapping.occupancy import FREE, UNKNOWN
+
+ACTION = {name: index for index, (name, _, _) in enumerate(PRIMITIVES)}
+STRUCTURE_26 = np.ones((3, 3, 3), dtype=bool)
+# Half of the 26-neighbourhood: every undirected edge once.
+HALF_OFFSETS = [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
+                if (dx, dy, dz) > (0, 0, 0)]
+BORDER_PENALTY = 3.0
+
+
+@dataclass
+class _AgentPlan:
+    goal: int | None = None  # flat index of the goal cell
+    path: np.ndarray | None = None  # (L, 3) world points, start to goal
+    view_target: np.ndarray | None = None  # world point to face at the goal
+    cursor: int = 0
+    age: int = 0
+    given_up: set = field(default_factory=set)
+
+
+def geodesic_distances(traversable: np.ndarray, source: int, cell_size: float,
+                       penalty: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Dijkstra over 26-connected traversable cells from flat cell `source`.
+
+    An edge costs its length times the mean of its end cells' `penalty` (default 1).
+
+    Returns (distance in metres per flat cell, inf where unreachable; predecessor per node,
+    -9999 at the source and at unreachable nodes; sorted flat index of each node).
+    """
+    shape = traversable.shape
+    flat_mask = traversable.reshape(-1)
+    nodes = np.flatnonzero(flat_mask)
+    node_of = np.full(flat_mask.size, -1, dtype=np.int64)
+    node_of[nodes] = np.arange(len(nodes))
+    ix, iy, iz = np.unravel_index(nodes, shape)
+    node_penalty = np.ones(len(nodes)) if penalty is None else penalty.reshape(-1)[nodes].astype(np.float64)
+    rows, cols, weights = [], [], []
+    for dx, dy, dz in HALF_OFFSETS:
+        inside = (ix + dx >= 0) & (ix + dx < shape[0]) & (iy + dy >= 0) & (iy + dy < shape[1]) & \
+            (iz + dz < shape[2]) & (iz + dz >= 0)
+        a = np.flatnonzero(inside)
+        b = nodes[a] + (dx * shape[1] + dy) * shape[2] + dz
+        keep = flat_mask[b]
+        a, b = a[keep], node_of[b[keep]]
+        rows.append(a)
+        cols.append(b)
+        weights.append(cell_size * np.sqrt(abs(dx) + abs(dy) + abs(dz)) * 0.5 * (node_penalty[a] + node_penalty[b]))
+    graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(len(nodes), len(nodes))).tocsr()
+    distance, predecessor = dijkstra(graph, directed=False, indices=int(node_of[source]), return_predecessors=True)
+    per_cell = np.full(flat_mask.size, np.inf)
+    per_cell[nodes] = distance
+    return per_cell, predecessor, nodes
+
+
+class FrontierPolicy:
+    """Coordinated frontier exploration (see the module docstring)."""
+
+    name = "frontier"
+
+    def __init__(self, replan_every: int = 10, min_cluster: int = 5, claim_radius: float = 1.0,
+                 hysteresis: float = 1.5, lookahead_cells: int = 3):
+        self.replan_every = replan_every
+        self.min_cluster = min_cluster
+        self.claim_radius = claim_radius
+        self.hysteresis = hysteresis
+        self.lookahead_cells = lookahead_cells
+        self._rng = np.random.default_rng(0)
+        self._plans: list[_AgentPlan] = []
+        self._last_poses = None
+        self._last_actions = None
+        self._grid = None
+        self._border = None
+
+    def reset(self, env, seed: int) -> None:
+        self._rng = np.random.default_rng([seed, 0x46524E54])
+        self._plans = [_AgentPlan() for _ in env.possible_agents]
+        self._last_poses = None
+        self._last_actions = None
+        self._grid = env.scene.grid
+        self._border = None
+
+    # ------------------------------------------------------------------ planning
+    def _penalty(self, env) -> np.ndarray:
+        """Per-cell path cost factor: BORDER_PENALTY next to the flight volume's edge, where moves get blocked."""
+        if self._border is None:
+            flight = env.scene.flight_mask
+            interior = ndimage.binary_erosion(flight, structure=ndimage.generate_binary_structure(3, 1),
+                                              border_value=0)
+            self._border = np.where(flight & ~interior, BORDER_PENALTY, 1.0)
+        return self._border
+
+    def _plan(self, env, index: int, keep_current: bool) -> None:
+        plan = self._plans[index]
+        grid = env.scene.grid
+        state = env.team_map.occupancy.state
+        flight = env.scene.flight_mask
+        position = env.poses[index, :3]
+        source = int(grid.flat_index(position[None])[0])
+        traversable = (state == FREE) & flight
+        traversable.reshape(-1)[source] = True  # the agent's own cell
+        distance, predecessor, nodes = geodesic_distances(traversable, source, grid.cell_size, self._penalty(env))
+
+        frontier = env.team_map.frontier.copy()
+        if plan.given_up:
+            frontier.reshape(-1)[np.fromiter(plan.given_up, dtype=np.int64)] = False
+        labels, count = ndimage.label(frontier, structure=STRUCTURE_26)
+        flat_labels = labels.reshape(-1)
+        previous_goal, plan.goal, plan.path, plan.view_target, plan.cursor, plan.age = plan.goal, None, None, None, 0, 0
+        if count == 0:
+            return
+        cells = np.flatnonzero(flat_labels)
+        cell_labels = flat_labels[cells]
+        sizes = np.bincount(cell_labels, minlength=count + 1).astype(np.float64)
+        # Nearest cell of each cluster.
+        cost = np.full(count + 1, np.inf)
+        np.minimum.at(cost, cell_labels, distance[cells])
+        order = np.lexsort((cells, distance[cells], cell_labels))  # per label: nearest first, ties by index
+        first = order[np.r_[True, cell_labels[order][1:] != cell_labels[order][:-1]]]
+        nearest = np.zeros(count + 1, dtype=np.int64)
+        nearest[cell_labels[first]] = cells[first]
+        utility = sizes / (cost + 0.5)
+        utility[0] = -np.inf
+        utility[(sizes < self.min_cluster) | ~np.isfinite(cost)] = -np.inf
+        if keep_current and previous_goal is not None and flat_labels[previous_goal]:
+            utility[flat_labels[previous_goal]] *= self.hysteresis
+        # Coordination: clusters that teammates are heading for.
+        claimed = np.zeros(count + 1, dtype=bool)
+        goal_points = grid.origin + (np.column_stack(np.unravel_index(nearest, grid.shape)) + 0.5) * grid.cell_size
+        for other, other_plan in enumerate(self._plans):
+            if other == index or other_plan.goal is None or other >= len(env.agents):
+                continue
+            claimed[flat_labels[other_plan.goal]] = True
+            other_point = grid.origin + (np.array(np.unravel_index(other_plan.goal, grid.shape)) + 0.5) * grid.cell_size
+            claimed |= np.linalg.norm(goal_points - other_point, axis=1) < self.claim_radius
+        claimed[0] = False
+        open_utility = np.where(claimed, -np.inf, utility)
+        if np.isfinite(open_utility).any():
+            utility = open_utility
+        if not np.isfinite(utility).any():
+            return
+        best = np.flatnonzero(utility == utility.max())
+        target = int(best[0]) if len(best) == 1 else int(self._rng.choice(best))
+        goal = int(nearest[target])
+        # Path: walk the predecessors back from the goal.
+        goal_node = int(np.searchsorted(nodes, goal))
+        chain = [goal_node]
+        while predecessor[chain[-1]] >= 0:
+            chain.append(int(predecessor[chain[-1]]))
+        path_cells = nodes[np.array(chain[::-1])]
+        plan.goal = goal
+        plan.path = grid.origin + (np.column_stack(np.unravel_index(path_cells, grid.shape)) + 0.5) * grid.cell_size
+        plan.view_target = self._view_target(env, labels == target, goal)
+
+    def _view_target(self, env, cluster: np.ndarray, goal: int) -> np.ndarray:
+        """Centroid of the unknown flight cells next to the cluster, near the goal (else all of them)."""
+        grid = env.scene.grid
+        unknown = (env.team_map.occupancy.state == UNKNOWN) & env.scene.flight_mask
+        near = ndimage.binary_dilation(cluster, structure=ndimage.generate_binary_structure(3, 1)) & unknown
+        index = np.argwhere(near)
+        goal_index = np.array(np.unravel_index(goal, grid.shape))
+        if len(index) == 0:
+            return grid.origin + (goal_index + 0.5) * grid.cell_size
+        close = np.linalg.norm(index - goal_index, axis=1) * grid.cell_size <= 1.0
+        chosen = index[close] if close.any() else index
+        return grid.origin + (chosen.mean(axis=0) + 0.5) * grid.cell_size
+
+    def _give_up_near_goal(self, env, plan: _AgentPlan) -> None:
+        grid = env.scene.grid
+        frontier = np.argwhere(env.team_map.frontier)
+        goal_index = np.array(np.unravel_index(plan.goal, grid.shape))
+        close = np.linalg.norm(frontier - goal_index, axis=1) * grid.cell_size <= 0.5
+        plan.given_up.update(np.ravel_multi_index(frontier[close].T, grid.shape).tolist())
+        plan.given_up.add(int(plan.goal))
+
+    # ------------------------------------------------------------------ acting
+    @staticmethod
+    def _turn_toward(error: float) -> int:
+        return ACTION["yaw_left"] if error > 0 else ACTION["yaw_right"]
+
+    def _face(self, env, index: int, plan: _AgentPlan) -> int | None:
+        """A rotation toward the view target, or None when already facing it."""
+        pose = env.poses[index]
+        delta = plan.view_target - pose[:3]
+        horizontal = float(np.hypot(delta[0], delta[1]))
+        tolerance = np.deg2rad(8.0)
+        if horizontal > 0.05:
+            yaw_error = float(wrap_angle(np.arctan2(delta[1], delta[0]) - pose[3]))
+            if abs(yaw_error) > tolerance:
+                return self._turn_toward(yaw_error)
+        max_pitch = np.deg2rad(env.config.max_pitch_deg)
+        pitch = float(np.clip(np.arctan2(delta[2], horizontal), -max_pitch, max_pitch))
+        pitch_error = pitch - pose[4]
+        if abs(pitch_error) > tolerance:
+            return ACTION["pitch_up"] if pitch_error > 0 else ACTION["pitch_down"]
+        return None
+
+    def _travel(self, env, index: int, plan: _AgentPlan, valid: np.ndarray, candidates: np.ndarray) -> int | None:
+        pose = env.poses[index]
+        position = pose[:3]
+        window = plan.path[plan.cursor:plan.cursor + 8]
+        plan.cursor += int(np.argmin(np.linalg.norm(window - position, axis=1)))
+        waypoint = plan.path[min(plan.cursor + self.lookahead_cells, len(plan.path) - 1)]
+        delta = waypoint - position
+        yaw_error = float(wrap_angle(np.arctan2(delta[1], delta[0]) - pose[3]))
+        horizontal = float(np.hypot(delta[0], delta[1]))
+        if horizontal > 0.1 and abs(yaw_error) > np.deg2rad(22.5):
+            return self._turn_toward(yaw_error)
+        preferred = []
+        if abs(delta[2]) > 0.12:
+            preferred.append(ACTION["up"] if delta[2] > 0 else ACTION["down"])
+        if horizontal > 0.1:
+            preferred.append(ACTION["forward"])
+        for action in preferred:
+            if valid[action]:
+                return action
+        # Blocked: the valid translation that best closes the distance to the waypoint.
+        translations = [ACTION[name] for name in ("forward", "backward", "left", "right", "up", "down")]
+        remaining = np.linalg.norm(candidates[translations, :3] - waypoint, axis=1)
+        remaining[~valid[translations]] = np.inf
+        if np.isfinite(remaining).any() and remaining.min() < np.linalg.norm(delta) - 1e-6:
+            return translations[int(np.argmin(remaining))]
+        return None  # the waypoint cannot be approached with the primitives from here
+
+    def act(self, env, observations: dict) -> dict[str, int]:
+        if self._grid is not env.scene.grid or len(self._plans) != len(env.possible_agents):
+            self.reset(env, 0)
+        n = len(env.agents)
+        moved = np.ones(n, dtype=bool)
+        if self._last_poses is not None and len(self._last_poses) == n:
+            translated = np.array([PRIMITIVES[a][1] != (0, 0, 0) for a in self._last_actions])
+            moved = ~(translated & np.all(np.isclose(self._last_poses, env.poses), axis=1))
+        actions = np.zeros(n, dtype=np.int64)
+        committed: dict[int, np.ndarray] = {}
+        for index in range(n):
+            plan = self._plans[index]
+            plan.age += 1
+            vanished = plan.goal is not None and not env.team_map.frontier.reshape(-1)[plan.goal]
+            if plan.goal is None or vanished or not moved[index]:
+                self._plan(env, index, keep_current=False)
+            elif plan.age > self.replan_every:
+                self._plan(env, index, keep_current=True)
+            candidates = candidate_poses(env, env.poses[index])
+            valid = candidate_validity(env, index, candidates, committed)
+            action = self._decide(env, index, plan, valid, candidates)
+            actions[index] = action
+            committed[index] = candidates[action, :3] if valid[action] else env.poses[index, :3]
+        self._last_poses = env.poses.copy()
+        self._last_actions = actions.copy()
+        return {agent: int(actions[i]) for i, agent in enumerate(env.agents)}
+
+    def _decide(self, env, index: int, plan: _AgentPlan, valid: np.ndarray, candidates: np.ndarray) -> int:
+        for _ in range(3):  # give up on at most a couple of goals per step
+            if plan.goal is None:
+                return ACTION["yaw_left"]  # nothing reachable to explore: look around
+            position = env.poses[index, :3]
+            if np.linalg.norm(plan.path[-1] - position) <= 0.3:
+                action = self._face(env, index, plan)
+            else:
+                action = self._travel(env, index, plan, valid, candidates)
+            if action is not None:
+                return action
+            # Faced the frontier and it is still there, or its path cannot be followed: give up on it.
+            self._give_up_near_goal(env, plan)
+            self._plan(env, index, keep_current=False)
+        return ACTION["yaw_left"]

@@ -1,0 +1,79 @@
+"""Oracle next-best-view: greedy on the TRUE coverage gain. A reference with GT access, NOT a baseline.
+
+For each agent and each primitive, the GT mesh is rendered at the candidate pose
+(`scene.renderer.render`) and the policy counts the GT surface samples that view
+would newly see under the coverage metric's own test (`CoverageTracker`: projects to
+a valid pixel with |z - D(u, v)| <= tau). Only samples not yet seen count (and, when
+the tracker has an observable set, only observable ones); at most `max_samples`
+of them, a fixed stride subset, keep a step cheap. The count never touches the
+tracker (`count_new_visible` reimplements its projection test on a copy of the
+candidates). Agents choose one after another, agent order rotating every step;
+samples an earlier agent's chosen view sees are not counted again. Invalid moves
+and ties are handled as in `greedy`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from colmar.baselines.greedy import candidate_poses, candidate_validity
+from colmar.geometry import PinholeCamera, extrinsic_matrices
+
+
+def count_new_visible(points: np.ndarray, depths: np.ndarray, camera: PinholeCamera, extrinsics: np.ndarray,
+                      tau: float) -> np.ndarray:
+    """(K, M) bool: which of the (M, 3) points each of K z-depth views (K, H, W) sees (CoverageTracker's test)."""
+    k = camera.intrinsic
+    rotations, translations = extrinsics[:, :3, :3], extrinsics[:, :3, 3]
+    cam = np.einsum("kij,mj->kmi", rotations, points) + translations[:, None, :]  # (K, M, 3)
+    z = cam[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.floor(k[0, 0] * cam[..., 0] / z + k[0, 2])
+        v = np.floor(k[1, 1] * cam[..., 1] / z + k[1, 2])
+    inside = (z > 0) & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)
+    pixel = np.where(inside, v * camera.width + u, 0).astype(np.int64)
+    measured = np.take_along_axis(depths.reshape(len(depths), -1), pixel, axis=1)
+    return inside & (measured > 0) & (np.abs(z - measured) <= tau)
+
+
+class OraclePolicy:
+    """Greedy on true coverage gain, with GT access (reference only; see the module docstring)."""
+
+    name = "oracle"
+    uses_ground_truth = True
+
+    def __init__(self, max_samples: int = 30_000):
+        self.max_samples = max_samples
+        self._rng = np.random.default_rng(0)
+        self._turn = 0
+
+    def reset(self, env, seed: int) -> None:
+        self._rng = np.random.default_rng([seed, 0x4F52434C])
+        self._turn = 0
+
+    def act(self, env, observations: dict) -> dict[str, int]:
+        tracker = env.coverage
+        wanted = ~tracker.seen if tracker.observable is None else (~tracker.seen & tracker.observable)
+        index = np.flatnonzero(wanted)
+        if len(index) > self.max_samples:
+            index = index[::int(np.ceil(len(index) / self.max_samples))]
+        points = tracker.gt_points[index]
+        available = np.ones(len(points), dtype=bool)
+        n = len(env.agents)
+        committed: dict[int, np.ndarray] = {}
+        actions = {}
+        order = [(self._turn + k) % n for k in range(n)]
+        self._turn += 1
+        for agent_index in order:
+            candidates = candidate_poses(env, env.poses[agent_index])
+            extrinsics = extrinsic_matrices(candidates)
+            depths, _ = env.scene.renderer.render(env.camera, extrinsics, with_color=False)
+            seen = count_new_visible(points, depths, env.camera, extrinsics, tracker.tau) & available
+            gains = seen.sum(axis=1).astype(np.float64)
+            gains[~candidate_validity(env, agent_index, candidates, committed)] = -np.inf
+            best = np.flatnonzero(gains == gains.max())
+            action = int(self._rng.choice(best))
+            available &= ~seen[action]
+            committed[agent_index] = candidates[action, :3]
+            actions[env.agents[agent_index]] = action
+        return actions

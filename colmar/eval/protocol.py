@@ -1,0 +1,331 @@
+"""The fixed evaluation protocol: methods x scenes x N x T x seeds, one results row per episode.
+
+Every episode of a (scene, seed) pair starts from the same poses, the ones the env's
+`reset(seed=seed, options={"scene_index": 0})` draws for that scene, whatever the
+method. Episodes run in a fixed order (method, scene, N, T, seed) in this process or
+as Ray tasks; results are written in that order either way, and rows hold no timings,
+so the same command gives byte-identical files.
+
+Outputs in the output folder:
+
+- results.jsonl   one row per episode (`colmar.rollout.ROW_KEYS`, as `colmar rollout --json`)
+- curves.jsonl    the episode's coverage after every step, keyed like its row
+- summary.csv     mean and standard error per method x N x T over scenes x seeds
+- tables.md       the main comparison table(s), mean +- s.e.
+- figures/        coverage vs step per method (and per N x T), with 95 % confidence bands
+- protocol.json   what was run (no timings)
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from colmar.baselines import check_method, method_label
+from colmar.env import EnvConfig
+from colmar.errors import ColmarError
+from colmar.scenes.spec import SceneSource, parse_scene_specs
+
+METRICS = ("coverage", "coverage_all", "accuracy", "chamfer_cm", "collision_rate", "coverage_auc", "steps")
+# (row key, table header) of the main comparison table.
+TABLE_COLUMNS = (("coverage", "coverage % ↑"), ("coverage_all", "coverage (all) % ↑"), ("accuracy", "accuracy % ↑"),
+                 ("chamfer_cm", "Chamfer (cm) ↓"), ("collision_rate", "collision rate ↓"))
+KEY_FIELDS = ("method", "scene", "agents", "budget", "seed")
+
+
+@dataclass(frozen=True)
+class Episode:
+    method: str
+    source: SceneSource
+    agents: int
+    budget: int
+    seed: int
+
+
+def parse_int_list(text: str | int | Sequence[int], what: str) -> list[int]:
+    if isinstance(text, int):
+        return [text]
+    if not isinstance(text, str):
+        return [int(v) for v in text]
+    try:
+        values = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise ColmarError(f"{what}: expected integers separated by commas, got {text!r}") from None
+    if not values:
+        raise ColmarError(f"{what}: empty list")
+    return values
+
+
+def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
+    """`3` means seeds 0, 1, 2; a comma list (`0,5,7`) is taken as it is."""
+    if isinstance(text, str) and "," not in text:
+        count = parse_int_list(text, "--seeds")[0]
+        if count < 1:
+            raise ColmarError(f"--seeds: need at least one seed, got {count}")
+        return list(range(count))
+    if isinstance(text, int):
+        return list(range(text))
+    return parse_int_list(text, "--seeds")
+
+
+def parse_methods(text: str | Sequence[str]) -> list[str]:
+    methods = [m.strip() for m in text.split(",") if m.strip()] if isinstance(text, str) else list(text)
+    if not methods:
+        raise ColmarError("--methods: empty list")
+    for method in methods:
+        check_method(method)
+    return methods
+
+
+def plan_episodes(methods: Sequence[str], sources: Sequence[SceneSource], agents: Sequence[int],
+                  budgets: Sequence[int], seeds: Sequence[int]) -> list[Episode]:
+    """The protocol's episodes in their fixed order: method, scene, N, T, seed."""
+    return [Episode(method, source, n, t, seed) for method in methods for source in sources
+            for n in agents for t in budgets for seed in seeds]
+
+
+def episode_config(base: EnvConfig, episode: Episode) -> EnvConfig:
+    return replace(base, num_agents=episode.agents, budget=episode.budget)
+
+
+def run_one(episode: Episode, base: EnvConfig, progress: Callable[[], None] | None = None) -> tuple[dict, list]:
+    from colmar.rollout import run_episode_with_curve
+
+    return run_episode_with_curve(episode.method, [episode.source], episode_config(base, episode), episode.seed,
+                                  progress)
+
+
+def _ray_task(episode: Episode, base: EnvConfig) -> tuple[dict, list]:
+    return run_one(episode, base)
+
+
+def _run_on_ray(episodes: list[Episode], base: EnvConfig, workers: int, done: Callable[[int], None]) -> list:
+    """Episodes as Ray tasks (thin adapter; the only Ray code of colmar.eval); results in episode order."""
+    import ray
+
+    started = False
+    if not ray.is_initialized():
+        if os.environ.get("RAY_ADDRESS"):
+            ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
+        else:
+            os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # bind 127.0.0.1 only
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        started = True
+    try:
+        task = ray.remote(num_cpus=1, max_retries=2)(_ray_task)
+        base_ref = ray.put(base)
+        refs = [task.remote(episode, base_ref) for episode in episodes]
+        position = {ref: i for i, ref in enumerate(refs)}
+        results: list = [None] * len(refs)
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                index = position[ref]
+                results[index] = ray.get(ref)
+                done(index)
+        return results
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def summarise(rows: list[dict], methods: Sequence[str]) -> list[dict]:
+    """Mean and standard error of every metric per (method, N, T), over scenes x seeds; methods in given order."""
+    groups: dict[tuple, list[dict]] = {}
+    for row in rows:
+        groups.setdefault((row["method"], row["agents"], row["budget"]), []).append(row)
+    summary = []
+    for key in sorted(groups, key=lambda k: (methods.index(k[0]), k[1], k[2])):
+        members = groups[key]
+        entry = {"method": key[0], "label": method_label(key[0]), "agents": key[1], "budget": key[2],
+                 "episodes": len(members)}
+        for metric in METRICS:
+            values = np.array([float(r[metric]) for r in members])
+            se = float(values.std(ddof=1) / np.sqrt(len(values))) if len(values) > 1 else 0.0
+            entry[f"{metric}_mean"] = round(float(values.mean()), 4)
+            entry[f"{metric}_se"] = round(se, 4)
+        summary.append(entry)
+    return summary
+
+
+def summary_columns() -> list[str]:
+    return ["method", "label", "agents", "budget", "episodes"] + \
+        [f"{metric}_{stat}" for metric in METRICS for stat in ("mean", "se")]
+
+
+def _cell(entry: dict, metric: str) -> str:
+    digits = 3 if metric == "collision_rate" else 1
+    return f"{entry[f'{metric}_mean']:.{digits}f} ± {entry[f'{metric}_se']:.{digits}f}"
+
+
+def tables_markdown(summary: list[dict], protocol: dict) -> str:
+    scenes = protocol["scenes"]
+    lines = ["# Evaluation", "",
+             f"Scenes `{protocol['scene_spec']}` ({len(scenes)}: {', '.join(scenes)}), seeds {protocol['seeds']}; "
+             "mean ± standard error over scenes × seeds. Every method starts from the same poses per scene and seed.",
+             "Rows marked *reference, GT access* read the ground truth and are not baselines.", ""]
+    for agents in sorted({e["agents"] for e in summary}):
+        for budget in sorted({e["budget"] for e in summary}):
+            entries = [e for e in summary if e["agents"] == agents and e["budget"] == budget]
+            if not entries:
+                continue
+            lines += [f"## N = {agents}, T = {budget}", "",
+                      "| method | " + " | ".join(h for _, h in TABLE_COLUMNS) + " | episodes |",
+                      "|---|" + "---|" * (len(TABLE_COLUMNS) + 1)]
+            for entry in entries:
+                cells = [_cell(entry, metric) for metric, _ in TABLE_COLUMNS]
+                lines.append(f"| {entry['label']} | " + " | ".join(cells) + f" | {entry['episodes']} |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def _padded(curve: list, length: int) -> np.ndarray:
+    """An episode that ended early (no frontier left) keeps its final coverage to the budget."""
+    values = np.asarray(curve, dtype=np.float64)
+    if len(values) == 0:
+        return np.zeros(length)
+    return np.concatenate([values, np.full(max(0, length - len(values)), values[-1])])[:length]
+
+
+def curve_bands(curves: list[dict]) -> dict[tuple, tuple[np.ndarray, np.ndarray, int]]:
+    """(method, N, T) -> (mean coverage per step, 95 % half-width, episodes)."""
+    groups: dict[tuple, list[np.ndarray]] = {}
+    for entry in curves:
+        key = (entry["method"], entry["agents"], entry["budget"])
+        groups.setdefault(key, []).append(_padded(entry["coverage_curve"], entry["budget"]))
+    bands = {}
+    for key, members in groups.items():
+        stacked = np.stack(members)
+        se = stacked.std(axis=0, ddof=1) / np.sqrt(len(stacked)) if len(stacked) > 1 else np.zeros(stacked.shape[1])
+        bands[key] = (stacked.mean(axis=0), 1.96 * se, len(stacked))
+    return bands
+
+
+def plot_curves(curves: list[dict], methods: Sequence[str], out_dir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bands = curve_bands(curves)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def draw(ax, key, label):
+        mean, half, count = bands[key]
+        steps = np.arange(1, len(mean) + 1)
+        line, = ax.plot(steps, mean, label=f"{label} (n={count})")
+        ax.fill_between(steps, mean - half, mean + half, alpha=0.2, color=line.get_color())
+
+    for method in methods:
+        keys = sorted(k for k in bands if k[0] == method)
+        if not keys:
+            continue
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for key in keys:
+            draw(ax, key, f"N={key[1]}, T={key[2]}")
+        ax.set(title=f"{method_label(method)}: coverage vs step", xlabel="step", ylabel="coverage % (observable)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        path = out_dir / f"coverage_{method}.png"
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+    for agents, budget in sorted({(k[1], k[2]) for k in bands}):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for method in methods:
+            if (method, agents, budget) in bands:
+                draw(ax, (method, agents, budget), method_label(method))
+        ax.set(title=f"coverage vs step, N={agents}, T={budget} (95 % CI)", xlabel="step",
+               ylabel="coverage % (observable)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        path = out_dir / f"coverage_N{agents}_T{budget}.png"
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def write_outputs(out: Path, rows: list[dict], curves: list[dict], methods: Sequence[str], protocol: dict,
+                  figures: bool = True) -> dict[str, Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {name: out / name for name in ("results.jsonl", "curves.jsonl", "summary.csv", "tables.md",
+                                           "protocol.json")}
+    paths["results.jsonl"].write_text("".join(json.dumps(row) + "\n" for row in rows))
+    paths["curves.jsonl"].write_text("".join(json.dumps(curve) + "\n" for curve in curves))
+    summary = summarise(rows, methods)
+    with open(paths["summary.csv"], "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=summary_columns())
+        writer.writeheader()
+        writer.writerows(summary)
+    paths["tables.md"].write_text(tables_markdown(summary, protocol))
+    paths["protocol.json"].write_text(json.dumps(protocol, indent=2) + "\n")
+    if figures:
+        paths["figures"] = out / "figures"
+        plot_curves(curves, methods, paths["figures"])
+    return paths
+
+
+def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path, workers: int = 0,
+                   config: EnvConfig | None = None, show_progress: bool = True, figures: bool = True) -> dict:
+    """Run the protocol and write its files; returns {"paths": ..., "summary": ..., "rows": ...}."""
+    methods = parse_methods(methods)
+    sources = parse_scene_specs(scenes)
+    agents = parse_int_list(agents, "--agents")
+    budgets = parse_int_list(budgets, "--budget")
+    seeds = parse_seeds(seeds)
+    if workers < 0:
+        raise ColmarError(f"--workers must be >= 0, got {workers}")
+    base = config if config is not None else EnvConfig()
+    for n in agents:
+        if not 1 <= n <= 8:
+            raise ColmarError(f"--agents: team sizes must be 1-8, got {n}")
+    for t in budgets:
+        if t < 1:
+            raise ColmarError(f"--budget: budgets must be >= 1, got {t}")
+    episodes = plan_episodes(methods, sources, agents, budgets, seeds)
+    results = _execute(episodes, base, workers, show_progress)
+    rows = [row for row, _ in results]
+    curves = [{**{k: row[k] for k in KEY_FIELDS}, "coverage_curve": curve} for row, curve in results]
+    protocol = {"methods": methods, "scene_spec": scenes, "scenes": [s.name for s in sources], "agents": agents,
+                "budgets": budgets, "seeds": seeds, "episodes": len(episodes), "workers_independent": True,
+                "env_config": asdict(base)}
+    paths = write_outputs(Path(out), rows, curves, methods, protocol, figures)
+    return {"paths": paths, "summary": summarise(rows, methods), "rows": rows}
+
+
+def _execute(episodes: list[Episode], base: EnvConfig, workers: int, show_progress: bool) -> list:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
+        TimeRemainingColumn
+
+    total_steps = sum(e.budget for e in episodes)
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TimeRemainingColumn(), disable=not show_progress, transient=False) as progress:
+        steps_task = progress.add_task(f"evaluate: {len(episodes)} episodes (agent-team steps)", total=total_steps)
+        if workers == 0:
+            results = []
+            for episode in episodes:
+                progress.update(steps_task, description=f"{episode.method} on {episode.source.name}, "
+                                                        f"N={episode.agents} T={episode.budget} seed={episode.seed}")
+                before = progress.tasks[0].completed
+                result = run_one(episode, base, lambda: progress.advance(steps_task))
+                # An episode that ended early still counts its whole budget.
+                progress.update(steps_task, completed=before + episode.budget)
+                results.append(result)
+            return results
+
+        def done(index: int) -> None:
+            progress.advance(steps_task, episodes[index].budget)
+
+        progress.update(steps_task, description=f"evaluate on Ray: {len(episodes)} episodes, {workers} workers")
+        return _run_on_ray(episodes, base, workers, done)

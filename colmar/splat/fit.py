@@ -1,0 +1,292 @@
+"""Fit 3D Gaussians to RGB-D views, render them, and score held-out views.
+
+gsplat style, small and functional:
+
+- `fit_gaussians(views, init_points, init_colors, config)` -> (params, stats)
+- `render_gaussians(params, extrinsics, camera)` -> (rgb (C,H,W,3) in [0,1], depth (C,H,W), alpha (C,H,W))
+- `evaluate_views(params, views)` -> dict(psnr, psnr_observed, ssim, lpips, depth_l1_cm)
+
+A view is (rgb uint8 HxWx3, depth float32 HxW 0=invalid, extrinsic 4x4 world->camera, camera).
+Loss: (1 - λ) L1 + λ (1 - SSIM) with λ = 0.2, plus `depth_weight` x L1 of the expected
+depth on valid GT pixels (metres). Adam per parameter with gsplat simple_trainer's
+learning rates (means x scene_scale, decayed 100x over the run), densify/prune by gsplat's
+DefaultStrategy (pure torch), a hard cap on the Gaussian count, SH degree raised every
+`sh_degree_interval` steps.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from colmar.geometry import PinholeCamera, camera_center
+from colmar.splat import metrics as splat_metrics
+from colmar.splat.model import activated, init_params, params_sh_degree, points_from_views
+
+
+@dataclass(frozen=True)
+class SplatFitConfig:
+    iterations: int = 3000
+    batch_size: int = 1
+    ssim_lambda: float = 0.2
+    depth_weight: float = 0.2
+    max_gaussians: int = 40_000
+    init_voxel: float = 0.1
+    init_max: int = 25_000
+    init_opacity: float = 0.1
+    sh_degree: int = 3
+    sh_degree_interval: int | None = None  # None: iterations // 10
+    seed: int = 0
+    # learning rates (gsplat simple_trainer); means is multiplied by scene_scale
+    lr_means: float = 1.6e-4
+    lr_means_final_factor: float = 0.01
+    lr_scales: float = 5e-3
+    lr_quats: float = 1e-3
+    lr_opacities: float = 5e-2
+    lr_sh0: float = 2.5e-3
+    lr_shN: float = 2.5e-3 / 20
+    scene_scale: float | None = None  # None: from the cameras and the initial cloud
+    # densification (gsplat DefaultStrategy); None = derived from `iterations`
+    densify: bool = True
+    refine_start_iter: int | None = None  # iterations // 10
+    refine_stop_iter: int | None = None  # iterations * 2 // 3
+    refine_every: int = 100
+    reset_every: int | None = None  # iterations // 3 (also gates pruning of too-big Gaussians)
+    grow_grad2d: float = 0.0002
+    prune_opa: float = 0.005
+    log_every: int = 50
+
+    def resolved(self) -> dict:
+        values = asdict(self)
+        n = self.iterations
+        values["sh_degree_interval"] = self.sh_degree_interval or max(1, n // 10)
+        values["refine_start_iter"] = self.refine_start_iter if self.refine_start_iter is not None else n // 10
+        values["refine_stop_iter"] = self.refine_stop_iter if self.refine_stop_iter is not None else (2 * n) // 3
+        values["reset_every"] = self.reset_every if self.reset_every is not None else max(1, n // 3)
+        return values
+
+
+# ---------------------------------------------------------------------------- rendering
+
+def _rasterization():
+    from colmar.splat.rasterizer import rasterization
+    return rasterization
+
+
+def _views_to_tensors(extrinsics, cameras) -> tuple[torch.Tensor, torch.Tensor]:
+    viewmats = torch.as_tensor(np.asarray(extrinsics, dtype=np.float64).reshape(-1, 4, 4), dtype=torch.float32)
+    Ks = torch.as_tensor(np.stack([camera.intrinsic for camera in cameras]), dtype=torch.float32)
+    return viewmats, Ks
+
+
+def rasterize(params, viewmats: torch.Tensor, Ks: torch.Tensor, width: int, height: int, sh_degree: int,
+              backend: str = "auto", render_mode: str = "RGB+ED"):
+    """One differentiable render of `params` on black: (colors (C,H,W,D), alphas (C,H,W,1), info)."""
+    inputs = activated(params)
+    colors = inputs["colors"][:, : (sh_degree + 1) ** 2]
+    return _rasterization()(
+        inputs["means"], inputs["quats"], inputs["scales"], inputs["opacities"], colors,
+        viewmats, Ks, width, height, sh_degree=sh_degree, render_mode=render_mode,
+        backgrounds=None, backend=backend, packed=False)
+
+
+@torch.no_grad()
+def render_gaussians(params, extrinsics, camera: PinholeCamera, backend: str = "auto", sh_degree: int | None = None,
+                     batch: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """RGB (C,H,W,3) float32 in [0,1] (black background), expected depth (C,H,W) float32 and alpha (C,H,W)."""
+    extrinsics = np.asarray(extrinsics, dtype=np.float64).reshape(-1, 4, 4)
+    degree = params_sh_degree(params) if sh_degree is None else sh_degree
+    rgbs, depths, alphas = [], [], []
+    for start in range(0, len(extrinsics), batch):
+        chunk = extrinsics[start:start + batch]
+        viewmats, Ks = _views_to_tensors(chunk, [camera] * len(chunk))
+        colors, alpha, _ = rasterize(params, viewmats, Ks, camera.width, camera.height, degree, backend)
+        rgbs.append(colors[..., :3].clamp(0, 1).cpu().numpy())
+        depths.append(torch.nan_to_num(colors[..., 3]).cpu().numpy())
+        alphas.append(alpha[..., 0].cpu().numpy())
+    if not rgbs:
+        shape = (0, camera.height, camera.width)
+        return np.zeros(shape + (3,), np.float32), np.zeros(shape, np.float32), np.zeros(shape, np.float32)
+    return (np.concatenate(rgbs).astype(np.float32), np.concatenate(depths).astype(np.float32),
+            np.concatenate(alphas).astype(np.float32))
+
+
+def evaluate_views(params, views, observed_masks=None, backend: str = "auto") -> dict[str, float]:
+    """Metrics of `params` rendered at `views` (all with the same camera) against their GT RGB-D.
+
+    `observed_masks` (V, H, W) bool (e.g. `testviews.observed_masks`) gives psnr_observed
+    (nan without it); LPIPS is nan below 31 pixels a side.
+    """
+    if not views:
+        raise ValueError("evaluate_views needs at least one view")
+    camera = views[0][3]
+    if any(view[3] != camera for view in views):
+        raise ValueError("evaluate_views: all views must share one camera")
+    rgb, depth, _ = render_gaussians(params, np.stack([view[2] for view in views]), camera, backend=backend)
+    gt_rgb = np.stack([view[0] for view in views])
+    gt_depth = np.stack([view[1] for view in views]).astype(np.float32)
+    return splat_metrics.image_metrics(rgb, gt_rgb, depth, gt_depth, observed_masks)
+
+
+# ---------------------------------------------------------------------------- loss
+
+def _gaussian_window(size: int = 11, sigma: float = 1.5) -> torch.Tensor:
+    coords = torch.arange(size, dtype=torch.float32) - (size - 1) / 2
+    g = torch.exp(-(coords ** 2) / (2 * sigma ** 2))
+    return g / g.sum()
+
+
+_WINDOW = _gaussian_window()
+
+
+def ssim_loss_map(img1: torch.Tensor, img2: torch.Tensor) -> torch.Tensor:
+    """Differentiable SSIM of NCHW images in [0,1] (11x11 Gaussian window, sigma 1.5, valid padding), mean."""
+    channels = img1.shape[1]
+    size = _WINDOW.numel()
+    if min(img1.shape[-2:]) < size:  # tiny images: the largest window that fits
+        size = max(3, min(img1.shape[-2:]) // 2 * 2 - 1)
+        window = _gaussian_window(size)
+    else:
+        window = _WINDOW
+    wx = window.to(img1).view(1, 1, 1, size).repeat(channels, 1, 1, 1)
+    wy = window.to(img1).view(1, 1, size, 1).repeat(channels, 1, 1, 1)
+
+    def blur(x):
+        return F.conv2d(F.conv2d(x, wx, groups=channels), wy, groups=channels)
+
+    c1, c2 = 0.01 ** 2, 0.03 ** 2
+    mu1, mu2 = blur(img1), blur(img2)
+    sigma1 = blur(img1 * img1) - mu1 ** 2
+    sigma2 = blur(img2 * img2) - mu2 ** 2
+    sigma12 = blur(img1 * img2) - mu1 * mu2
+    ssim_map = ((2 * mu1 * mu2 + c1) * (2 * sigma12 + c2)) / ((mu1 ** 2 + mu2 ** 2 + c1) * (sigma1 + sigma2 + c2))
+    return ssim_map.mean()
+
+
+# ---------------------------------------------------------------------------- fitting
+
+def _scene_scale(extrinsics: np.ndarray, points: np.ndarray) -> float:
+    centers = np.stack([camera_center(e) for e in extrinsics])
+    camera_radius = float(np.linalg.norm(centers - centers.mean(axis=0), axis=1).max()) if len(centers) else 0.0
+    if len(points):
+        low, high = np.percentile(points, [1, 99], axis=0)
+        cloud_radius = 0.5 * float(np.linalg.norm(high - low))
+    else:
+        cloud_radius = 0.0
+    return 1.1 * max(camera_radius, cloud_radius, 0.5)
+
+
+def _optimizers(params, config: SplatFitConfig, scene_scale: float) -> dict[str, torch.optim.Optimizer]:
+    rates = {"means": config.lr_means * scene_scale, "scales": config.lr_scales, "quats": config.lr_quats,
+             "opacities": config.lr_opacities, "sh0": config.lr_sh0, "shN": config.lr_shN}
+    scale = math.sqrt(config.batch_size)
+    betas = (1 - config.batch_size * (1 - 0.9), 1 - config.batch_size * (1 - 0.999))
+    return {name: torch.optim.Adam([{"params": params[name], "lr": rates[name] * scale, "name": name}],
+                                   eps=1e-15 / scale, betas=betas)
+            for name in params}
+
+
+def _cap_gaussians(params, optimizers, strategy_state, cap: int) -> int:
+    """Remove the lowest-opacity Gaussians above `cap`; returns how many were removed."""
+    from gsplat.strategy.ops import remove
+
+    excess = len(params["means"]) - cap
+    if excess <= 0:
+        return 0
+    order = torch.argsort(params["opacities"].detach().flatten(), stable=True)
+    mask = torch.zeros(len(params["means"]), dtype=torch.bool)
+    mask[order[:excess]] = True
+    remove(params=params, optimizers=optimizers, state=strategy_state, mask=mask)
+    return excess
+
+
+def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitConfig = SplatFitConfig(),
+                  backend: str = "auto", progress=None):
+    """Fit Gaussians to RGB-D `views`; returns (params nn.ParameterDict, stats dict).
+
+    `init_points`/`init_colors` (M,3) / (M,3) in [0,1] or uint8: the initial cloud (e.g.
+    `TSDFMap.extract_point_cloud()`); None back-projects the views' RGB-D. `progress`, if
+    given, is called as progress(step, stats) every `config.log_every` steps.
+    """
+    if not views:
+        raise ValueError("fit_gaussians needs at least one view")
+    resolved = config.resolved()
+    torch.manual_seed(config.seed)
+    generator = torch.Generator().manual_seed(config.seed)
+    width, height = views[0][3].width, views[0][3].height
+    if any((view[3].width, view[3].height) != (width, height) for view in views):
+        raise ValueError("fit_gaussians: all views must have the same image size")
+    if init_points is None or len(init_points) == 0:
+        init_points, init_colors = points_from_views(views, seed=config.seed)
+    params = init_params(init_points, init_colors, voxel=config.init_voxel, max_count=config.init_max,
+                         sh_degree=config.sh_degree, init_opacity=config.init_opacity, seed=config.seed)
+    extrinsics = np.stack([np.asarray(view[2], dtype=np.float64) for view in views])
+    scene_scale = config.scene_scale or _scene_scale(extrinsics, np.asarray(init_points).reshape(-1, 3))
+    optimizers = _optimizers(params, config, scene_scale)
+    means_decay = torch.optim.lr_scheduler.ExponentialLR(
+        optimizers["means"], gamma=config.lr_means_final_factor ** (1.0 / max(1, config.iterations)))
+
+    gt_rgb = torch.as_tensor(np.stack([np.asarray(view[0]) for view in views])).float() / 255.0
+    gt_depth = torch.as_tensor(np.stack([np.asarray(view[1], dtype=np.float32) for view in views]))
+    viewmats_all, Ks_all = _views_to_tensors(extrinsics, [view[3] for view in views])
+
+    strategy = state = None
+    if config.densify:
+        from gsplat.strategy import DefaultStrategy
+
+        strategy = DefaultStrategy(
+            prune_opa=config.prune_opa, grow_grad2d=config.grow_grad2d,
+            refine_start_iter=resolved["refine_start_iter"], refine_stop_iter=resolved["refine_stop_iter"],
+            refine_every=config.refine_every, reset_every=resolved["reset_every"], absgrad=False)
+        strategy.check_sanity(params, optimizers)
+        state = strategy.initialize_state(scene_scale=scene_scale)
+
+    stats = {"initial_gaussians": len(params["means"]), "scene_scale": scene_scale, "views": len(views),
+             "width": width, "height": height, "backend": backend, "losses": [], "capped": 0}
+    batch = min(config.batch_size, len(views))
+    start = time.perf_counter()
+    for step in range(config.iterations):
+        sh_degree = min(step // resolved["sh_degree_interval"], config.sh_degree)
+        ids = torch.randperm(len(views), generator=generator)[:batch]
+        colors, alphas, info = rasterize(params, viewmats_all[ids], Ks_all[ids], width, height, sh_degree, backend)
+        if strategy is not None:
+            strategy.step_pre_backward(params, optimizers, state, step, info)
+        rgb = colors[..., :3]
+        target = gt_rgb[ids]
+        l1 = (rgb - target).abs().mean()
+        ssim_value = ssim_loss_map(rgb.permute(0, 3, 1, 2), target.permute(0, 3, 1, 2))
+        loss = (1 - config.ssim_lambda) * l1 + config.ssim_lambda * (1 - ssim_value)
+        depth_l1 = torch.zeros(())
+        if config.depth_weight > 0:
+            depth = torch.nan_to_num(colors[..., 3])
+            target_depth = gt_depth[ids]
+            valid = target_depth > 0
+            if valid.any():
+                depth_l1 = (depth[valid] - target_depth[valid]).abs().mean()
+                loss = loss + config.depth_weight * depth_l1
+        loss.backward()
+        if strategy is not None:
+            strategy.step_post_backward(params, optimizers, state, step, info, packed=False)
+        for optimizer in optimizers.values():
+            optimizer.step()
+            optimizer.zero_grad(set_to_none=True)
+        means_decay.step()
+        if strategy is not None and len(params["means"]) > config.max_gaussians:
+            stats["capped"] += _cap_gaussians(params, optimizers, state, config.max_gaussians)
+        if step % config.log_every == 0 or step == config.iterations - 1:
+            record = {"step": step, "loss": float(loss.detach()), "l1": float(l1.detach()), "ssim": float(ssim_value.detach()),
+                      "depth_l1": float(depth_l1.detach()), "gaussians": len(params["means"]), "sh_degree": sh_degree}
+            stats["losses"].append(record)
+            if progress is not None:
+                progress(step, record)
+    stats.update({"iterations": config.iterations, "gaussians": len(params["means"]),
+                  "seconds": time.perf_counter() - start, "sh_degree": config.sh_degree,
+                  "config": resolved})
+    for value in params.values():
+        value.requires_grad_(True)
+    return params, stats

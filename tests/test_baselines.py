@@ -1,0 +1,117 @@
+"""Baselines (greedy, frontier) and the oracle reference: action space, determinism, parts, and that they beat random."""
+
+import numpy as np
+import pytest
+
+from colmar.baselines import METHODS, check_method, make_policy, method_label
+from colmar.baselines.frontier import geodesic_distances
+from colmar.baselines.greedy import RayFan
+from colmar.baselines.oracle import count_new_visible
+from colmar.env import EnvConfig, ReconstructionEnv
+from colmar.env.config import ObservationConfig, SensorConfig
+from colmar.errors import ColmarError
+from colmar.geometry import extrinsic_matrices
+from colmar.mapping.occupancy import OCCUPIED, UNKNOWN, GridSpec
+from colmar.metrics import CoverageTracker
+from colmar.rollout import run_episode
+from colmar.scenes.spec import parse_scene_spec
+
+SMALL = EnvConfig(num_agents=2, budget=12, sensor=SensorConfig(width=32, height=32),
+                  observation=ObservationConfig(map_size=32))
+ONE_ROOM = "procedural:3:rooms=1"
+
+
+def test_registry_names_and_labels():
+    assert {"random", "greedy", "frontier", "oracle"} <= set(METHODS)
+    assert method_label("oracle") == "oracle (reference, GT access)" and method_label("greedy") == "greedy"
+    with pytest.raises(ColmarError, match="unknown method"):
+        check_method("ckpt:runs/x/last.pt@ours")
+    with pytest.raises(ColmarError, match="unknown method"):
+        make_policy("nope")
+
+
+def _episode_actions(method: str, seed: int, config: EnvConfig = SMALL) -> tuple[list, float]:
+    env = ReconstructionEnv(ONE_ROOM, config)
+    observations, _ = env.reset(seed=seed, options={"scene_index": 0})
+    policy = make_policy(method)
+    policy.reset(env, seed)
+    taken = []
+    while env.agents:
+        actions = policy.act(env, observations)
+        assert set(actions) == set(env.agents)
+        for agent, action in actions.items():
+            assert isinstance(action, int) and env.action_space(agent).contains(action)
+        taken.append(dict(actions))
+        observations, *_ = env.step(actions)
+    return taken, env.coverage.coverage()
+
+
+@pytest.mark.parametrize("method", ["greedy", "frontier", "oracle"])
+def test_policy_stays_in_action_space_and_is_deterministic(method):
+    first, coverage = _episode_actions(method, seed=1)
+    assert len(first) == SMALL.budget and coverage > 0
+    again, _ = _episode_actions(method, seed=1)
+    assert again == first
+
+
+def test_policies_handle_one_agent_and_the_stay_action():
+    config = EnvConfig(num_agents=1, budget=5, stay_action=True, sensor=SensorConfig(width=32, height=32),
+                       observation=ObservationConfig(map_size=32))
+    for method in ("greedy", "frontier", "oracle"):
+        actions, _ = _episode_actions(method, seed=0, config=config)
+        assert len(actions) == 5
+
+
+def test_ray_fan_counts_unknown_until_the_first_occupied_cell():
+    from colmar.geometry import PinholeCamera
+
+    grid = GridSpec(np.zeros(3), (40, 10, 10), 0.1)
+    camera = PinholeCamera(8, 8, 10.0, 8.0)  # a narrow fan looking down +x
+    fan = RayFan(camera, grid, rays=2)
+    pose = np.array([[0.05, 0.5, 0.5, 0.0, 0.0]])
+    state = np.zeros(grid.shape, dtype=np.uint8)
+    open_cells = fan.visible_unknown(state, pose)[0]
+    state[20] = OCCUPIED  # a wall at x = 2.0 m
+    walled = fan.visible_unknown(state, pose)[0]
+    assert 0 < len(walled) < len(open_cells)
+    x_index = np.unravel_index(walled, grid.shape)[0]
+    assert x_index.max() < 20 and np.all(state.reshape(-1)[walled] == UNKNOWN)
+    state[:] = OCCUPIED
+    assert len(fan.visible_unknown(state, pose)[0]) == 0
+
+
+def test_geodesic_distance_goes_around_a_wall():
+    free = np.ones((9, 9, 1), dtype=bool)
+    free[4, :7, 0] = False  # a wall with a gap at y >= 7
+    source = np.ravel_multi_index((2, 0, 0), free.shape)
+    target = np.ravel_multi_index((6, 0, 0), free.shape)
+    distance, _, _ = geodesic_distances(free, source, 1.0)
+    assert distance[source] == 0 and np.isinf(distance[np.ravel_multi_index((4, 0, 0), free.shape)])
+    # Straight across is 4; around the wall's end: 10 straight + 4 diagonal cells.
+    assert distance[target] == pytest.approx(10 + 4 * np.sqrt(2))
+
+
+def test_oracle_visibility_test_matches_the_coverage_tracker():
+    scene = parse_scene_spec(ONE_ROOM)[0].load()
+    env = ReconstructionEnv(ONE_ROOM, SMALL)
+    env.reset(seed=0, options={"scene_index": 0})
+    extrinsics = extrinsic_matrices(env.poses)
+    depths, _ = scene.renderer.render(env.camera, extrinsics, with_color=False)
+    points = scene.gt_points[::7]
+    ours = count_new_visible(points, depths, env.camera, extrinsics, 0.05).any(axis=0)
+    tracker = CoverageTracker(points)
+    tracker.update(depths, env.camera, extrinsics)
+    agree = np.mean(ours == tracker.seen)
+    assert ours.sum() > 100 and agree > 0.999  # only pixel-border rounding may differ
+
+
+def test_greedy_and_frontier_beat_random_on_a_small_split():
+    config = EnvConfig(num_agents=2, budget=24, sensor=SensorConfig(width=32, height=32),
+                       observation=ObservationConfig(map_size=32))
+    coverage = {}
+    for method in ("random", "greedy", "frontier"):
+        coverage[method] = np.mean([run_episode(method, parse_scene_spec(spec), config, seed)["coverage"]
+                                    for spec in ("procedural:3:rooms=1", "procedural:4:rooms=2") for seed in (0, 1)])
+    # Measured gaps are ~20-25 points at this size; assert a modest one.
+    assert coverage["greedy"] >= coverage["random"] + 8, coverage
+    assert coverage["frontier"] >= coverage["random"] + 8, coverage

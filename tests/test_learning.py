@@ -1,0 +1,53 @@
+"""PPO with the COLMAR policy learns: trained beats untrained on fixed evaluation seeds."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from colmar.baselines.learned import CheckpointPolicy
+from colmar.config import load_config
+from colmar.env import ReconstructionEnv
+from colmar.train.config import ExperimentConfig
+from colmar.train.trainer import Trainer
+
+CONFIG = Path(__file__).resolve().parents[1] / "configs" / "learning.yaml"
+EVAL_SEEDS = range(100, 108)
+
+
+def evaluate(policy, config) -> tuple[np.ndarray, np.ndarray]:
+    """Episode returns and final coverages of `policy` over the fixed evaluation seeds."""
+    env = ReconstructionEnv(config.scenes.eval, config.env)
+    returns, coverages = [], []
+    for seed in EVAL_SEEDS:
+        observations, _ = env.reset(seed=seed)
+        policy.reset(env, seed)
+        total = 0.0
+        while env.agents:
+            observations, rewards, *_ = env.step(policy.act(env, observations))
+            total += float(np.mean(list(rewards.values())))
+        returns.append(total)
+        coverages.append(env.coverage.coverage())
+    return np.array(returns), np.array(coverages)
+
+
+def standard_error(values: np.ndarray) -> float:
+    return float(values.std(ddof=1) / np.sqrt(len(values)))
+
+
+@pytest.mark.timeout(1500)
+def test_trained_policy_beats_untrained_within_20k_agent_steps(tmp_path):
+    config = load_config(ExperimentConfig, CONFIG)
+    trainer = Trainer(config, tmp_path / "run")
+    untrained_path = trainer._save_checkpoint()  # iteration 0: the initial weights
+    untrained = CheckpointPolicy(str(untrained_path), "untrained")
+    trainer.run(show_progress=False)
+    assert trainer.env_steps <= 20_000
+    trained = CheckpointPolicy(str(trainer.run_dir / "checkpoints" / f"ckpt_{trainer.iteration:06d}.pt"), "trained")
+    torch.manual_seed(0)
+    before_reward, before_coverage = evaluate(untrained, config)
+    after_reward, after_coverage = evaluate(trained, config)
+    margin = 3 * np.hypot(standard_error(before_reward), standard_error(after_reward))
+    assert after_reward.mean() >= before_reward.mean() + margin, (before_reward, after_reward)
+    assert after_coverage.mean() >= before_coverage.mean() + 3.0, (before_coverage, after_coverage)

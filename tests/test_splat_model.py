@@ -1,0 +1,314 @@
+"""3DGS model, .ply export, photometric metrics (incl. LPIPS weights), test views and a tiny fit."""
+
+import sys
+import time
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from colmar.geometry import PinholeCamera, extrinsic_matrices
+from colmar.splat import metrics as M
+from colmar.splat import testviews
+from colmar.splat.export import load_ply, save_ply
+from colmar.splat.model import SH_C0, init_params, points_from_views, voxel_downsample
+
+from conftest import box_room
+
+
+def _random_params(n=50, k=15, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return {"means": torch.randn(n, 3, generator=g), "scales": torch.randn(n, 3, generator=g) - 3,
+            "quats": torch.randn(n, 4, generator=g), "opacities": torch.randn(n, generator=g),
+            "sh0": torch.randn(n, 1, 3, generator=g), "shN": torch.randn(n, k, 3, generator=g)}
+
+
+# ---------------------------------------------------------------------------- export
+
+@pytest.mark.parametrize("k", [15, 3, 0])
+def test_ply_round_trip_is_exact(tmp_path, k):
+    params = _random_params(k=k)
+    path = save_ply(params, tmp_path / "splat.ply")
+    loaded = load_ply(path)
+    for key, value in params.items():
+        np.testing.assert_array_equal(loaded[key], value.numpy())
+    as_tensors = load_ply(path, as_tensors=True)
+    assert isinstance(as_tensors["means"], torch.nn.Parameter)
+
+
+def test_ply_layout_is_the_3dgs_one(tmp_path):
+    params = _random_params(n=4)
+    path = save_ply(params, tmp_path / "splat.ply")
+    data = path.read_bytes()
+    header = data[:data.index(b"end_header\n")].decode().splitlines()
+    assert header[:3] == ["ply", "format binary_little_endian 1.0", "element vertex 4"]
+    names = [line.split()[2] for line in header if line.startswith("property")]
+    assert names == (["x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"]
+                     + [f"f_rest_{i}" for i in range(45)]
+                     + ["opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"])
+    assert all(line.startswith("property float ") for line in header if line.startswith("property"))
+    body = np.frombuffer(data[data.index(b"end_header\n") + 11:], dtype="<f4").reshape(4, 62)
+    np.testing.assert_array_equal(body[:, :3], params["means"].numpy())
+    # channel-major f_rest: the first 15 are the red coefficients
+    np.testing.assert_array_equal(body[:, 9:24], params["shN"][:, :, 0].numpy())
+    np.testing.assert_array_equal(body[:, 54], params["opacities"].numpy())
+    np.testing.assert_array_equal(body[:, 58:62], params["quats"].numpy())
+
+
+def test_ply_opens_as_point_cloud(tmp_path):
+    import open3d as o3d
+    import trimesh
+
+    params = _random_params(n=30)
+    path = save_ply(params, tmp_path / "splat.ply")
+    cloud = o3d.io.read_point_cloud(str(path))
+    np.testing.assert_allclose(np.asarray(cloud.points), params["means"].numpy(), atol=1e-6)
+    loaded = trimesh.load(str(path))
+    assert len(loaded.vertices) == 30
+
+
+# ---------------------------------------------------------------------------- model init
+
+def test_voxel_downsample_averages_each_cell():
+    points = np.array([[0.01, 0.01, 0.01], [0.09, 0.09, 0.09], [0.51, 0.5, 0.5]])
+    colors = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
+    down, down_colors = voxel_downsample(points, colors, 0.1)
+    assert len(down) == 2
+    np.testing.assert_allclose(down[0], [0.05, 0.05, 0.05])
+    np.testing.assert_allclose(down_colors[0], [0.5, 0, 0.5])
+
+
+def test_init_params_from_cloud():
+    rng = np.random.default_rng(0)
+    # a 4 m x 4 m plane sampled densely: 10 cm voxels -> ~1600 Gaussians
+    points = np.column_stack([rng.uniform(0, 4, 100_000), rng.uniform(0, 4, 100_000), np.zeros(100_000)])
+    colors = np.tile([[0.2, 0.4, 0.6]], (len(points), 1))
+    params = init_params(points, colors, voxel=0.1, max_count=25_000, sh_degree=3)
+    n = len(params["means"])
+    assert 1500 <= n <= 1700
+    assert params["shN"].shape == (n, 15, 3) and params["sh0"].shape == (n, 1, 3)
+    assert params["opacities"].shape == (n,)
+    np.testing.assert_allclose(torch.sigmoid(params["opacities"]).detach().numpy(), 0.1, rtol=1e-5)
+    np.testing.assert_allclose(params["sh0"].detach().numpy()[:, 0] * SH_C0 + 0.5, np.tile([0.2, 0.4, 0.6], (n, 1)),
+                               atol=1e-6)
+    scales = torch.exp(params["scales"]).detach().numpy()
+    assert 0.07 < np.median(scales) < 0.15  # RMS distance to 3 neighbours on a ~10 cm lattice
+    capped = init_params(points, colors, voxel=0.02, max_count=5000)
+    assert len(capped["means"]) == 5000
+    again = init_params(points, colors, voxel=0.02, max_count=5000)
+    assert all(torch.equal(capped[key], again[key]) for key in capped)
+
+
+def test_points_from_views_backprojects_valid_pixels():
+    camera = PinholeCamera(8, 6, 90.0)
+    depth = np.full((6, 8), 2.0, np.float32)
+    depth[0, 0] = 0
+    rgb = np.full((6, 8, 3), 255, np.uint8)
+    extrinsic = extrinsic_matrices(np.array([[0, 0, 1, 0, 0]]))[0]
+    points, colors = points_from_views([(rgb, depth, extrinsic, camera)])
+    assert len(points) == 47
+    np.testing.assert_allclose(points[:, 0], 2.0, atol=1e-9)  # yaw 0 looks along +x
+    np.testing.assert_allclose(colors, 1.0)
+
+
+# ---------------------------------------------------------------------------- metrics
+
+def test_psnr_of_constant_offset():
+    rng = np.random.default_rng(0)
+    target = rng.uniform(0.2, 0.8, (2, 16, 16, 3)).astype(np.float32)
+    pred = target + 0.1
+    assert M.psnr(pred, target) == pytest.approx(20.0, abs=1e-4)
+    mask = np.zeros((16, 16), bool)
+    mask[:8] = True
+    pred_masked = target.copy()
+    pred_masked[:, :8] += 0.01  # observed half off by 0.01, the rest perfect
+    assert M.psnr(pred_masked, target, mask) == pytest.approx(40.0, abs=1e-3)
+    assert M.psnr(pred_masked, target) == pytest.approx(40.0 + 10 * np.log10(2), abs=1e-3)
+    empty = M.psnr_per_image(pred, target, np.zeros((16, 16), bool))
+    assert torch.isnan(empty).all()
+
+
+def test_ssim_identity_and_depth_l1():
+    rng = np.random.default_rng(1)
+    image = rng.integers(0, 256, (2, 32, 32, 3), dtype=np.uint8)
+    assert M.ssim(image, image) == pytest.approx(1.0, abs=1e-6)
+    noisy = np.clip(image.astype(np.int32) + rng.integers(-120, 120, image.shape), 0, 255).astype(np.uint8)
+    assert 0.0 < M.ssim(noisy, image) < 0.9
+    gt = np.full((2, 4, 4), 2.0, np.float32)
+    gt[:, 0] = 0  # invalid rows are ignored
+    pred = gt + 0.05
+    pred[:, 0] = 100.0
+    assert M.depth_l1_cm(pred, gt) == pytest.approx(5.0, abs=1e-4)
+
+
+def test_lpips_identity_and_range():
+    rng = np.random.default_rng(2)
+    image = rng.uniform(0, 1, (3, 48, 64, 3)).astype(np.float32)
+    np.testing.assert_allclose(M.lpips_per_image(image, image).numpy(), 0.0, atol=1e-7)
+    noisy = np.clip(image + rng.normal(0, 0.05, image.shape), 0, 1)
+    other = rng.uniform(0, 1, image.shape)
+    near, far = M.lpips(noisy, image), M.lpips(other, image)
+    assert 0 < near < far < 1
+    assert np.isnan(M.lpips(image[:, :24], image[:, :24]))  # below AlexNet's minimum size
+
+
+def test_lpips_weights_loader_is_restricted(tmp_path):
+    import pickle
+
+    class Evil:
+        def __reduce__(self):
+            return (print, ("boom",))
+
+    path = tmp_path / "evil.ckpt"
+    path.write_bytes(pickle.dumps({"AlexNet_0": Evil()}))
+    with pytest.raises(pickle.UnpicklingError):
+        M.load_lpips_alex_arrays(path)
+
+
+def _lpips_package(monkeypatch):
+    """The `lpips` package's own torch LPIPS, importable without torchvision/tqdm.
+
+    lpips builds its trunk with `torchvision.models.alexnet(pretrained=...).features`; a
+    stand-in module gives it torchvision's AlexNet `features` layout (random weights), and
+    the caller copies our converted trunk into it.
+    """
+    if "torchvision" not in sys.modules:
+        try:
+            import torchvision  # noqa: F401
+        except ImportError:
+            tv = types.ModuleType("torchvision")
+            models = types.ModuleType("torchvision.models")
+
+            class _AlexNet(torch.nn.Module):
+                def __init__(self):
+                    super().__init__()
+                    self.features = M.alexnet_features()
+
+            models.alexnet = lambda pretrained=False, **kwargs: _AlexNet()
+            tv.models = models
+            monkeypatch.setitem(sys.modules, "torchvision", tv)
+            monkeypatch.setitem(sys.modules, "torchvision.models", models)
+    try:
+        import tqdm  # noqa: F401
+    except ImportError:
+        stub = types.ModuleType("tqdm")
+        stub.tqdm = lambda iterable, *args, **kwargs: iterable
+        monkeypatch.setitem(sys.modules, "tqdm", stub)
+    return pytest.importorskip("lpips")
+
+
+def test_lpips_linear_layers_equal_the_official_ones(monkeypatch):
+    lpips_pkg = _lpips_package(monkeypatch)
+    arrays = M.load_lpips_alex_arrays()
+    official = torch.load(Path(lpips_pkg.__file__).parent / "weights" / "v0.1" / "alex.pth", weights_only=True,
+                          map_location="cpu")
+    import torchmetrics
+
+    tm_path = Path(torchmetrics.__file__).parent / "functional" / "image" / "lpips_models" / "alex.pth"
+    torchmetrics_lins = torch.load(tm_path, weights_only=True, map_location="cpu")
+    for k in range(5):
+        np.testing.assert_array_equal(arrays[f"lin{k}.weight"], official[f"lin{k}.model.1.weight"].numpy())
+        np.testing.assert_array_equal(arrays[f"lin{k}.weight"], torchmetrics_lins[f"lin{k}.model.1.weight"].numpy())
+
+
+def test_lpips_matches_the_lpips_package(monkeypatch):
+    lpips_pkg = _lpips_package(monkeypatch)
+    reference = lpips_pkg.LPIPS(net="alex", pretrained=True, pnet_rand=True, verbose=False)
+    arrays = M.load_lpips_alex_arrays()
+    slices = {0: 1, 3: 2, 6: 3, 8: 4, 10: 5}
+    state = reference.state_dict()
+    for index, slice_number in slices.items():
+        for kind in ("weight", "bias"):
+            state[f"net.slice{slice_number}.{index}.{kind}"] = torch.from_numpy(arrays[f"features.{index}.{kind}"])
+    reference.load_state_dict(state)
+    g = torch.Generator().manual_seed(0)
+    a = torch.rand(4, 3, 64, 80, generator=g)
+    pairs = [(a, (a + 0.1 * torch.randn(a.shape, generator=g)).clamp(0, 1)),
+             (a, torch.rand(a.shape, generator=g)),
+             (a, a.flip(-1))]
+    for x, y in pairs:
+        with torch.no_grad():
+            expected = reference(x, y, normalize=True).flatten()
+        ours = M.lpips_per_image(x.permute(0, 2, 3, 1), y.permute(0, 2, 3, 1))
+        torch.testing.assert_close(ours, expected, atol=1e-5, rtol=0)
+
+
+# ---------------------------------------------------------------------------- test views
+
+@pytest.fixture(scope="module")
+def room_scene():
+    from colmar.scenes.scene import Scene
+
+    return Scene("box", box_room(obstacle=True))
+
+
+def test_test_views_are_deterministic_and_face_surfaces(room_scene):
+    camera = PinholeCamera(32, 24, 90.0)
+    first = testviews.test_views(room_scene, camera, count=8, seed=0)
+    again = testviews.test_views(room_scene, camera, count=8, seed=0)
+    other = testviews.test_views(room_scene, camera, count=8, seed=1)
+    assert first.shape == (8, 4, 4)
+    np.testing.assert_array_equal(first, again)
+    assert not np.allclose(first, other)
+    depth, _ = room_scene.renderer.render(camera, first, with_color=False)
+    for image in depth:
+        assert (image > 0).mean() >= testviews.MIN_VALID
+        assert np.median(image[image > 0]) >= testviews.MIN_MEDIAN_DEPTH
+    centers = np.stack([-e[:3, :3].T @ e[:3, 3] for e in first])
+    assert room_scene.in_flight_volume(centers).all()
+    views = testviews.render_test_views(room_scene, camera, count=3, seed=0)
+    assert views[0][0].dtype == np.uint8 and views[0][0].shape == (24, 32, 3)
+    masks = testviews.observed_masks(views, np.zeros((0, 3)))
+    assert masks.shape == (3, 24, 32) and not masks.any()
+
+
+# ---------------------------------------------------------------------------- tiny fit
+
+def _box_views(scene, camera, count, seed):
+    rng = np.random.default_rng(seed)
+    poses = scene.sample_start_poses(count, rng, min_separation=0.2)
+    poses[:, 4] = rng.uniform(-0.3, 0.3, count)
+    extrinsics = extrinsic_matrices(poses)
+    depth, rgb = scene.renderer.render(camera, extrinsics)
+    return [(rgb[i], depth[i], extrinsics[i], camera) for i in range(count)]
+
+
+def _tiny_fit(room_scene, iterations, train_count, width, height):
+    from colmar.splat.fit import SplatFitConfig, evaluate_views, fit_gaussians
+    from colmar.splat.model import points_from_views
+
+    pytest.importorskip("colmar.splat.rasterizer")
+    camera = PinholeCamera(width, height, 90.0)
+    train = _box_views(room_scene, camera, train_count, seed=3)
+    test = testviews.render_test_views(room_scene, camera, count=4, seed=0)
+    points, colors = points_from_views(train)
+    config = SplatFitConfig(iterations=iterations, seed=0, refine_every=25, log_every=25)
+    zero = SplatFitConfig(iterations=0, seed=0)
+    init, _ = fit_gaussians(train, points, colors, zero, backend="cpu")
+    before = evaluate_views(init, test, backend="cpu")
+    start = time.perf_counter()
+    params, stats = fit_gaussians(train, points, colors, config, backend="cpu")
+    seconds = time.perf_counter() - start
+    after = evaluate_views(params, test, backend="cpu")
+    return before, after, stats, seconds, params, (train, points, colors, config)
+
+
+def test_tiny_fit_improves_held_out_psnr(room_scene):
+    before, after, stats, seconds, params, (train, points, colors, config) = _tiny_fit(room_scene, 150, 20, 32, 24)
+    print(f"tiny fit: {seconds:.1f} s, {stats['initial_gaussians']} -> {stats['gaussians']} Gaussians, "
+          f"PSNR {before['psnr']:.2f} -> {after['psnr']:.2f}, depth L1 {before['depth_l1_cm']:.1f} -> "
+          f"{after['depth_l1_cm']:.1f} cm")
+    assert after["psnr"] > before["psnr"] + 3.0
+    assert after["depth_l1_cm"] < before["depth_l1_cm"]
+    assert after["ssim"] > before["ssim"]
+    assert stats["gaussians"] <= config.max_gaussians
+    # deterministic for a seed
+    from colmar.splat.fit import fit_gaussians
+    from dataclasses import replace
+
+    short = replace(config, iterations=30)
+    a, _ = fit_gaussians(train, points, colors, short, backend="cpu")
+    b, _ = fit_gaussians(train, points, colors, short, backend="cpu")
+    assert all(torch.equal(a[key], b[key]) for key in a)
