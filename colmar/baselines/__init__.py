@@ -59,20 +59,28 @@ REFERENCE_METHODS = {"oracle": "oracle (reference, GT access)"}
 
 
 def method_label(method: str) -> str:
-    """How tables name a method."""
+    """How tables name a method: `ckpt:PATH@label` by its label."""
+    if method.startswith("ckpt:"):
+        from colmar.baselines.learned import parse_checkpoint_method
+        return parse_checkpoint_method(method)[1]
     return REFERENCE_METHODS.get(method, method)
 
 
 def check_method(method: str) -> None:
-    """Raise ColmarError unless `method` names a known policy."""
+    """Raise ColmarError unless `method` names a known policy (for ckpt:, a readable checkpoint)."""
     if method in METHODS:
         return
     if method.startswith("ckpt:"):
-        raise ColmarError(f"unknown method {method!r}: learned checkpoints (ckpt:PATH[@label]) are not supported yet; "
-                          f"available: {', '.join(sorted(METHODS))}")
-    raise ColmarError(f"unknown method {method!r}; available: {', '.join(sorted(METHODS))}")
+        from colmar.baselines.learned import parse_checkpoint_method
+        from colmar.train.checkpoint import load_checkpoint
+        load_checkpoint(parse_checkpoint_method(method)[0])
+        return
+    raise ColmarError(f"unknown method {method!r}; available: {', '.join(sorted(METHODS))}, ckpt:PATH[@label]")
 
 
 def make_policy(method: str) -> Policy:
     check_method(method)
+    if method.startswith("ckpt:"):
+        from colmar.baselines.learned import CheckpointPolicy, parse_checkpoint_method
+        return CheckpointPolicy(*parse_checkpoint_method(method))
     return METHODS[method]()
