@@ -26,8 +26,8 @@ def run_rollout_benchmark(args) -> int:
     import torch
 
     from cluster.runtime import RayWorkerPool, ensure_ray
-    from colmar.config import load_config, to_dict
-    from colmar.rl import Learner, PPOConfig
+    from colmar.config import load_config
+    from colmar.rl import Learner
     from colmar.train.config import ExperimentConfig
     from colmar.train.rollouts import build_policy
     from colmar.train.trainer import batch_from_fragments
@@ -40,7 +40,7 @@ def run_rollout_benchmark(args) -> int:
     update_seconds = []
     for count in args.workers:
         config = load_config(ExperimentConfig, None, [*overrides, f"train.workers={count}"])
-        ppo = PPOConfig(**to_dict(config.ppo))
+        ppo = config.ppo
         learner = Learner(build_policy(config), ppo, "cpu", seed=0)
         pool = RayWorkerPool(config)
         collect_times, steps = [], 0

@@ -22,6 +22,8 @@ from typing import Any, Protocol, TypeAlias
 import torch
 from torch import Tensor
 
+from colmar.config import option
+
 Observation: TypeAlias = "Tensor | Mapping[str, Observation]"
 
 ADV_NORM_EPS = 1e-8  # advantage normalisation: (A - mean) / (std + eps)
@@ -208,22 +210,23 @@ def explained_variance(values: Tensor, returns: Tensor) -> float:
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """PPO hyperparameters; the defaults are the paper's. Built from the YAML config as PPOConfig(**values)."""
+    """PPO hyperparameters; the defaults are the paper's. Also the `ppo:` section of the YAML config."""
 
-    lr: float = 1e-4
-    clip_coef: float = 0.1
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    ent_coef: float = 0.01
-    vf_coef: float = 0.5
-    update_epochs: int = 2
-    rollout_steps: int = 128  # T of a fragment: read by the rollout side, not by the Learner
-    num_minibatches: int = 4
-    max_grad_norm: float = 0.5
-    normalize_advantages: bool = True
-    clip_vloss: bool = False
-    target_kl: float | None = None  # stop an update's epochs early once an epoch's mean approx_kl exceeds it
-    anneal_lr: bool = False  # linear decay from lr to 0 over the Learner's total_updates
+    lr: float = option(1e-4, "Adam learning rate", low=0.0, high=1.0)
+    clip_coef: float = option(0.1, "PPO ratio clip", low=0.0, high=1.0)
+    gamma: float = option(0.99, "discount", low=0.0, high=1.0)
+    gae_lambda: float = option(0.95, "GAE lambda", low=0.0, high=1.0)
+    ent_coef: float = option(0.01, "entropy bonus weight", low=0.0)
+    vf_coef: float = option(0.5, "value loss weight", low=0.0)
+    update_epochs: int = option(2, "epochs over each batch", low=1)
+    rollout_steps: int = option(128, "steps per fragment per scene slot (read by the rollout side)", low=1)
+    num_minibatches: int = option(4, "minibatches per epoch", low=1)
+    max_grad_norm: float = option(0.5, "gradient-norm clip", low=0.0)
+    normalize_advantages: bool = option(True, "normalise advantages per minibatch")
+    clip_vloss: bool = option(False, "clip the value loss like the policy ratio")
+    target_kl: float | None = option(None, "stop an update's epochs once an epoch's mean approx-KL exceeds this "
+                                           "(null: never)")
+    anneal_lr: bool = option(False, "decay the learning rate linearly to 0 over the Learner's total_updates")
 
 
 class ActorCritic(Protocol):

@@ -7,30 +7,13 @@ from dataclasses import dataclass
 from colmar.config import option, section
 from colmar.env.config import EnvConfig
 from colmar.policy.network import PolicyConfig
+from colmar.rl.ppo import PPOConfig
 
 
 @dataclass(frozen=True)
 class ScenesConfig:
     train: str = option("procedural-train:64", "scene spec of the training scenes")
     eval: str = option("procedural-eval:8", "scene spec of the evaluation scenes")
-
-
-@dataclass(frozen=True)
-class PPOSection:
-    lr: float = option(1e-4, "Adam learning rate", low=0.0, high=1.0)
-    clip_coef: float = option(0.1, "PPO ratio clip", low=0.0, high=1.0)
-    gamma: float = option(0.99, "discount", low=0.0, high=1.0)
-    gae_lambda: float = option(0.95, "GAE lambda", low=0.0, high=1.0)
-    ent_coef: float = option(0.01, "entropy bonus weight", low=0.0)
-    vf_coef: float = option(0.5, "value loss weight", low=0.0)
-    update_epochs: int = option(2, "epochs over each batch", low=1)
-    rollout_steps: int = option(128, "steps per fragment (per scene slot)", low=1)
-    num_minibatches: int = option(4, "minibatches per epoch", low=1)
-    max_grad_norm: float = option(0.5, "gradient-norm clip", low=0.0)
-    normalize_advantages: bool = option(True, "normalise advantages per minibatch")
-    clip_vloss: bool = option(False, "clip the value loss like the policy ratio")
-    target_kl: float | None = option(None, "stop an update's epochs early above this approx-KL (null: never)")
-    anneal_lr: bool = option(False, "decay the learning rate linearly to 0 over the run")
 
 
 @dataclass(frozen=True)
@@ -64,6 +47,6 @@ class ExperimentConfig:
     env: EnvConfig = section(EnvConfig, "the environment: team, budget, sensor, maps, observations, reward")
     scenes: ScenesConfig = section(ScenesConfig, "train and eval scene specs")
     policy: PolicyConfig = section(PolicyConfig, "the shared actor-critic network")
-    ppo: PPOSection = section(PPOSection, "PPO hyperparameters (paper defaults)")
+    ppo: PPOConfig = section(PPOConfig, "PPO hyperparameters (paper defaults)")
     train: TrainConfig = section(TrainConfig, "the training loop and runtime")
     tracking: TrackingConfig = section(TrackingConfig, "Weights & Biases")

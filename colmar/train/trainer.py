@@ -96,7 +96,7 @@ class Trainer:
     def __init__(self, config: ExperimentConfig, run_dir: str | Path, resume: bool = False,
                  pool: WorkerPool | None = None, evaluation_hook=None):
         self.config, self.run_dir = config, Path(run_dir)
-        self.ppo = PPOConfig(**to_dict(config.ppo))
+        self.ppo = config.ppo
         torch.manual_seed(config.train.seed)
         np.random.seed(config.train.seed)
         self.device = resolve_device(config.train.device)
