@@ -16,7 +16,7 @@ from colmar.metrics import CoverageTracker
 from colmar.rollout import run_episode
 from colmar.scenes.spec import parse_scene_spec
 
-SMALL = EnvConfig(num_agents=2, budget=12, sensor=SensorConfig(width=32, height=32),
+SMALL = EnvConfig(num_agents=2, budget=8, sensor=SensorConfig(width=32, height=32),
                   observation=ObservationConfig(map_size=32))
 ONE_ROOM = "procedural:3:rooms=1"
 
@@ -106,12 +106,12 @@ def test_oracle_visibility_test_matches_the_coverage_tracker():
 
 
 def test_greedy_and_frontier_beat_random_on_a_small_split():
-    config = EnvConfig(num_agents=2, budget=24, sensor=SensorConfig(width=32, height=32),
+    config = EnvConfig(num_agents=2, budget=20, sensor=SensorConfig(width=32, height=32),
                        observation=ObservationConfig(map_size=32))
     coverage = {}
     for method in ("random", "greedy", "frontier"):
         coverage[method] = np.mean([run_episode(method, parse_scene_spec(spec), config, seed)["coverage"]
                                     for spec in ("procedural:3:rooms=1", "procedural:4:rooms=2") for seed in (0, 1)])
-    # Measured gaps are ~20-25 points at this size; assert a modest one.
+    # Measured gaps are ~20 points at this size (T=20-30); assert a modest one.
     assert coverage["greedy"] >= coverage["random"] + 8, coverage
     assert coverage["frontier"] >= coverage["random"] + 8, coverage

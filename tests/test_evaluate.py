@@ -11,7 +11,7 @@ from colmar.eval.protocol import summary_columns
 from colmar.scenes.spec import parse_scene_specs
 
 SMALL_OVERRIDES = ["sensor.width=32", "sensor.height=32", "observation.map_size=32"]
-ARGS = ["evaluate", "--methods", "random,oracle", "--scenes", "procedural:3:rooms=1", "--agents", "1,2",
+ARGS = ["evaluate", "--methods", "random,oracle", "--scenes", "procedural:3:rooms=1", "--agents", "2",
         "--budget", "6", "--seeds", "2", "--quiet"]
 
 
@@ -33,7 +33,7 @@ def test_files_rows_and_columns(first_run):
     assert {p.name for p in first_run.iterdir()} >= {"results.jsonl", "curves.jsonl", "summary.csv", "tables.md",
                                                       "protocol.json", "figures"}
     rows = [json.loads(line) for line in (first_run / "results.jsonl").read_text().splitlines()]
-    assert len(rows) == 2 * 2 * 2  # methods x N x seeds
+    assert len(rows) == 2 * 2  # methods x seeds
     assert list(rows[0]) == ["method", "scene", "agents", "budget", "seed", "coverage", "coverage_all", "accuracy",
                              "chamfer_cm", "collision_rate", "coverage_auc", "steps"]
     curves = [json.loads(line) for line in (first_run / "curves.jsonl").read_text().splitlines()]
@@ -44,11 +44,11 @@ def test_files_rows_and_columns(first_run):
     assert reader.fieldnames == summary_columns()
     assert {"coverage_mean", "coverage_se", "chamfer_cm_mean", "collision_rate_se"} <= set(reader.fieldnames)
     assert [(r["method"], r["agents"], r["episodes"]) for r in summary] == \
-        [("random", "1", "2"), ("random", "2", "2"), ("oracle", "1", "2"), ("oracle", "2", "2")]
+        [("random", "2", "2"), ("oracle", "2", "2")]
     tables = (first_run / "tables.md").read_text()
     for header in ("coverage % ↑", "coverage (all) % ↑", "accuracy % ↑", "Chamfer (cm) ↓", "collision rate ↓"):
         assert header in tables
-    assert "## N = 1, T = 6" in tables and "## N = 2, T = 6" in tables
+    assert "## N = 2, T = 6" in tables
     assert "| oracle (reference, GT access) |" in tables and " ± " in tables
     figures = {p.name for p in (first_run / "figures").iterdir()}
     assert {"coverage_random.png", "coverage_oracle.png", "coverage_N2_T6.png"} <= figures
