@@ -110,24 +110,13 @@ def train_locally(out: Path, overrides: list[str]):
     return config, trainer
 
 
-def evaluate_demo(config, checkpoint: Path, out: Path) -> list[dict]:
-    from rich.progress import Progress
+def evaluate_demo(config, checkpoint: Path, out: Path) -> dict:
+    """The evaluation protocol at demo size: trained policy vs baselines, 2 seeds, on Ray."""
+    from colmar.eval import run_evaluation
 
-    from colmar.rollout import run_episode
-    from colmar.scenes.spec import parse_scene_specs
-
-    methods = [f"ckpt:{checkpoint}@colmar", "random"]
-    sources = parse_scene_specs(config.scenes.eval)
-    rows = []
-    with Progress(transient=True) as progress:
-        task = progress.add_task("evaluating", total=len(methods) * len(sources) * 2 * config.env.budget)
-        for method in methods:
-            for source in sources:
-                for seed in range(2):
-                    rows.append(run_episode(method, [source], config.env, seed, lambda: progress.advance(task)))
-    with open(out / "results.jsonl", "w") as handle:
-        handle.writelines(json.dumps(row) + "\n" for row in rows)
-    return rows
+    methods = [f"ckpt:{checkpoint.resolve()}@colmar", "random", "greedy", "frontier"]
+    return run_evaluation(methods, config.scenes.eval, [config.env.num_agents], [config.env.budget], 2,
+                          out / "eval", workers=config.train.workers, config=config.env)
 
 
 def run_demo(args) -> int:
@@ -146,15 +135,11 @@ def run_demo(args) -> int:
     config, trainer = train_locally(out, list(args.overrides))
     plot_training(out / "run")
     print("3/3 evaluation: the trained policy against the baselines on held-out scenes")
-    rows = evaluate_demo(config, trainer.run_dir / "checkpoints" / f"ckpt_{trainer.iteration:06d}.pt", out)
-    by_method = {}
-    for row in rows:
-        by_method.setdefault(row["method"].split("@")[-1], []).append(row["coverage"])
+    evaluation = evaluate_demo(config, trainer.run_dir / "checkpoints" / f"ckpt_{trainer.iteration:06d}.pt", out)
     summary = {"overview": overview, "iterations": trainer.iteration, "agent_steps": trainer.env_steps,
-               "coverage_by_method": {k: round(float(np.mean(v)), 2) for k, v in by_method.items()},
-               "seconds": round(time.perf_counter() - started, 1)}
+               "evaluation": evaluation["summary"], "seconds": round(time.perf_counter() - started, 1)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(json.dumps(summary))
+    print((out / "eval" / "tables.md").read_text())
     print(f"results in {out.resolve()}: overview.png, run/ (metrics, checkpoints, W&B files, "
-          f"figures/training_dynamics.png), results.jsonl, summary.json")
+          f"figures/training_dynamics.png), eval/ (results.jsonl, summary.csv, tables.md, figures), summary.json")
     return 0

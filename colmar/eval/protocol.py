@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable, Sequence
@@ -234,7 +235,7 @@ def plot_curves(curves: list[dict], methods: Sequence[str], out_dir: Path) -> li
         ax.set(title=f"{method_label(method)}: coverage vs step", xlabel="step", ylabel="coverage % (observable)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-        path = out_dir / f"coverage_{method}.png"
+        path = out_dir / f"coverage_{re.sub(r'[^A-Za-z0-9_.-]+', '_', method_label(method))}.png"
         fig.tight_layout()
         fig.savefig(path, dpi=120)
         plt.close(fig)

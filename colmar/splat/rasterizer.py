@@ -169,7 +169,7 @@ def _info(proj, width, height, tile_size, C, opac):
 def _stable_argsort(keys: Tensor, key_range: int) -> Tensor:
     """Stable argsort of non-negative int keys; NumPy's radix sort when they fit 16 bits."""
     if key_range <= 65536:
-        order = np.argsort(keys.to(torch.int32).numpy().astype(np.uint16), kind="stable")
+        order = np.argsort(keys.numpy().astype(np.uint16), kind="stable")
         return torch.from_numpy(order)
     return torch.sort(keys, stable=True).indices
 
@@ -222,7 +222,9 @@ def _build_pairs(proj: dict, opac: Tensor, width: int, height: int):
     x1 = torch.floor(hi - 0.5 + pad).clamp(max=width - 1)
     lengths = torch.where(disc >= 0, x1 - x0 + 1, torch.zeros_like(x0)).clamp(min=0).long()
     # first pixel of each row span, as a flat pixel id; pairs step by one pixel along the span
-    row_pix0 = (row_gid // N) * (height * width) + row_y.long() * width + x0.long()
+    row_pix0 = row_y.long() * width + x0.long()
+    if C > 1:
+        row_pix0 = row_pix0 + (row_gid // N) * (height * width)
     pair_row = torch.repeat_interleave(torch.arange(len(row_g), device=device), lengths)
     span_start = torch.cumsum(lengths, 0) - lengths
     pix = take(row_pix0 - span_start, pair_row) + torch.arange(len(pair_row), device=device)
@@ -359,15 +361,13 @@ def _dense_chunk(m2, con, op, feats, rad, pxy):
     dx = pxy[:, None, 0] - m2[None, :, 0]
     dy = pxy[:, None, 1] - m2[None, :, 1]
     sigma = 0.5 * (con[None, :, 0] * dx * dx + con[None, :, 2] * dy * dy) + con[None, :, 1] * dx * dy
-    alpha = torch.clamp_max(op[None, :] * torch.exp(-sigma), ALPHA_MAX)
-    inside = (dx.abs() <= rad[None, :, 0]) & (dy.abs() <= rad[None, :, 1])
-    ok = inside & (sigma >= 0) & (alpha >= ALPHA_MIN)
-    alpha = torch.where(ok, alpha, torch.zeros_like(alpha))
-    keep = 1.0 - alpha
-    trans_incl = torch.cumprod(keep, dim=1)
+    raw = op[None, :] * torch.exp(-sigma)
+    with torch.no_grad():
+        ok = (dx.abs() <= rad[None, :, 0]) & (dy.abs() <= rad[None, :, 1]) & (sigma >= 0) & (raw >= ALPHA_MIN)
+    alpha = torch.clamp_max(raw, ALPHA_MAX) * ok
+    trans_incl = torch.cumprod(1.0 - alpha, dim=1)
     trans = torch.cat([torch.ones_like(trans_incl[:, :1]), trans_incl[:, :-1]], dim=1)
-    alive = (trans_incl > TRANSMITTANCE_MIN).detach()
-    weight = torch.where(alive & ok, alpha * trans, torch.zeros_like(alpha))
+    weight = alpha * trans * (trans_incl > TRANSMITTANCE_MIN).detach()
     return weight @ feats, weight.sum(1)
 
 
@@ -375,9 +375,11 @@ def rasterize_dense_reference(means: Tensor, quats: Tensor, scales: Tensor, opac
                               viewmats: Tensor, Ks: Tensor, width: int, height: int, near_plane: float = 0.01,
                               far_plane: float = 1e10, sh_degree: Optional[int] = None, render_mode: str = "RGB",
                               backgrounds: Optional[Tensor] = None, eps2d: float = 0.3, tile_size: int = 16,
-                              pixel_chunk: int = 1024, **_unused):
+                              pixel_chunk: int = 1024, cull_to_tiles: bool = False, **_unused):
     """Brute force: every projected Gaussian at every pixel, same culling rules, per-pixel
-    depth-sorted cumprod compositing, plain autograd (each pixel chunk checkpointed)."""
+    depth-sorted cumprod compositing, plain autograd (each pixel chunk checkpointed).
+    cull_to_tiles=True (for large benchmarks) evaluates each tile_size^2 tile only against the
+    Gaussians whose bounding box overlaps it: exact, as the others have alpha = 0 there."""
     C = viewmats.shape[0]
     proj, feats, opac, backgrounds = _prepare(means, quats, scales, opacities, colors, viewmats, Ks, width,
                                               height, near_plane, far_plane, sh_degree, render_mode,
@@ -385,6 +387,12 @@ def rasterize_dense_reference(means: Tensor, quats: Tensor, scales: Tensor, opac
     dtype = means.dtype
     ys, xs = torch.meshgrid(torch.arange(height, dtype=dtype), torch.arange(width, dtype=dtype), indexing="ij")
     pxy = torch.stack([xs.reshape(-1), ys.reshape(-1)], dim=-1) + 0.5
+    if cull_to_tiles:
+        tile_of = (ys.long() // tile_size) * math.ceil(width / tile_size) + xs.long() // tile_size
+        chunks = [torch.nonzero(tile_of.reshape(-1) == t).squeeze(1) for t in range(int(tile_of.max()) + 1)]
+    else:
+        chunks = [torch.arange(lo, min(lo + pixel_chunk, height * width)) for lo in range(0, height * width, pixel_chunk)]
+    inverse = torch.argsort(torch.cat(chunks))
     renders, accs = [], []
     for cam in range(C):
         valid = (proj["radii"][cam] > 0).all(-1)
@@ -393,16 +401,22 @@ def rasterize_dense_reference(means: Tensor, quats: Tensor, scales: Tensor, opac
         args = (proj["means2d"][cam, ids], proj["conics"][cam, ids], opac[cam, ids], feats[cam, ids],
                 proj["radii"][cam, ids].to(dtype))
         chunks_r, chunks_a = [], []
-        for lo in range(0, height * width, pixel_chunk):
-            chunk = pxy[lo:lo + pixel_chunk]
-            if torch.is_grad_enabled() and any(a.requires_grad for a in args):
-                r, a = torch.utils.checkpoint.checkpoint(_dense_chunk, *args, chunk, use_reentrant=False)
+        for chunk in chunks:
+            centres = pxy[chunk]
+            chunk_args = args
+            if cull_to_tiles:
+                m2, rad = args[0].detach(), args[4]
+                lo, hi = centres.min(0).values, centres.max(0).values
+                near = ((m2 + rad >= lo) & (m2 - rad <= hi)).all(-1)
+                chunk_args = tuple(a[near] for a in args)
+            if torch.is_grad_enabled() and any(a.requires_grad for a in chunk_args):
+                r, a = torch.utils.checkpoint.checkpoint(_dense_chunk, *chunk_args, centres, use_reentrant=False)
             else:
-                r, a = _dense_chunk(*args, chunk)
+                r, a = _dense_chunk(*chunk_args, centres)
             chunks_r.append(r)
             chunks_a.append(a)
-        renders.append(torch.cat(chunks_r).reshape(height, width, -1))
-        accs.append(torch.cat(chunks_a).reshape(height, width, 1))
+        renders.append(torch.cat(chunks_r)[inverse].reshape(height, width, -1))
+        accs.append(torch.cat(chunks_a)[inverse].reshape(height, width, 1))
     render, alphas = torch.stack(renders), torch.stack(accs)
     info = _info(proj, width, height, tile_size, C, opac)
     return _finish(render, alphas, backgrounds, render_mode), alphas, info
