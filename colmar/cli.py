@@ -23,7 +23,13 @@ scene specs (every command that takes --scene):
 examples:
   colmar scenes info ../shared/scenes/living-room.ply --up-axis y
   colmar scenes generate --seed 3 --out scene.ply
-  colmar bench sensing --scene ../shared/scenes/living-room.ply --up-axis y --json
+  colmar rollout --method frontier --scene procedural-eval:1 --agents 2 --budget 100 --json
+  colmar train --config configs/local.yaml ppo.lr=3e-4        (2 Ray workers on this machine)
+  colmar train --config configs/ci.yaml --workers 0           (one process, for debugging)
+  colmar train --resume runs/20261213-101500
+  colmar evaluate --methods random,greedy,frontier,ckpt:runs/x/checkpoints/ckpt_000100.pt@colmar \
+      --scenes procedural-eval:4 --agents 1,2,4 --budget 100 --seeds 3 --out eval-out
+  colmar bench env --scene ../shared/scenes/living-room.ply --up-axis y --json
   colmar demo --out demo-output
 """
 
@@ -146,6 +152,14 @@ def build_parser() -> argparse.ArgumentParser:
     rollout_bench.add_argument("overrides", nargs="*", metavar="key.path=value")
     rollout_bench.set_defaults(handler=_bench_rollout)
 
+    splat_bench = bench_commands.add_parser("splat", help="CPU 3DGS rasterizer forward+backward vs the dense reference")
+    splat_bench.add_argument("--gaussians", type=int, default=20_000)
+    splat_bench.add_argument("--width", type=int, default=128)
+    splat_bench.add_argument("--height", type=int, default=96)
+    splat_bench.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    splat_bench.add_argument("--json", action="store_true")
+    splat_bench.set_defaults(handler=_bench_splat)
+
     demo = commands.add_parser("demo", help="the main job at demo size; prints where its results are")
     demo.add_argument("--out", default="demo-output", help="output folder (default: demo-output)")
     demo.add_argument("--scene", default="procedural:1", help="scene of the simulation overview (default: procedural:1)")
@@ -258,6 +272,12 @@ def _bench_rollout(args) -> int:
     from colmar.bench.rollout import run_rollout_benchmark
 
     return run_rollout_benchmark(args)
+
+
+def _bench_splat(args) -> int:
+    from colmar.bench.splat import run_splat_benchmark
+
+    return run_splat_benchmark(args)
 
 
 def _demo(args) -> int:
