@@ -99,12 +99,15 @@ def build_parser() -> argparse.ArgumentParser:
                                   epilog="env overrides: key.path=value on the env config, e.g. sensor.width=32 "
                                          "reward.penalties=false")
     rollout.add_argument("--method", default="random",
-                         help="random (default), greedy, frontier, or oracle (a reference with GT access)")
+                         help="random (default), greedy, frontier, oracle (a reference with GT access) or ckpt:PATH[@label]")
     _add_scene_flags(rollout)
     rollout.add_argument("--agents", type=int, default=2, help="team size N (default 2)")
     rollout.add_argument("--budget", type=int, default=100, help="steps per agent T (default 100)")
     rollout.add_argument("--seed", type=int, default=0, help="fixes the start poses (default 0)")
     rollout.add_argument("--json", action="store_true", help="last line: the episode's results.jsonl row")
+    rollout.add_argument("--save-episode", default=None, metavar="DIR",
+                         help="write the episode's 128x96 RGB-D views, poses, TSDF points and metrics to DIR "
+                              "(input of `colmar reconstruct`)")
     rollout.add_argument("overrides", nargs="*", metavar="key.path=value")
     rollout.set_defaults(handler=_rollout)
 
@@ -117,8 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
                "example:\n  colmar evaluate --methods random,greedy,frontier --scenes procedural-eval:4 "
                "--agents 1,2,4 --budget 100 --seeds 3 --out eval")
     evaluate.add_argument("--methods", default="random,greedy,frontier",
-                          help="comma list of random, greedy, frontier, oracle (reference, GT access) "
-                               "(default: random,greedy,frontier)")
+                          help="comma list of random, greedy, frontier, oracle (reference, GT access), "
+                               "ckpt:PATH[@label] (default: random,greedy,frontier)")
     evaluate.add_argument("--scenes", default="procedural-eval:4", help="scene spec (default: procedural-eval:4)")
     evaluate.add_argument("--agents", default="2", help="comma list of team sizes N (default 2)")
     evaluate.add_argument("--budget", default="100", help="comma list of budgets T, steps per agent (default 100)")
@@ -232,7 +235,8 @@ def _rollout(args) -> int:
     source = parse_scene_spec(args.scene, args.up_axis, args.scale)[0]
     with Progress(transient=True) as progress:
         task = progress.add_task(f"{args.method} on {source.name}", total=config.budget)
-        row = run_episode(args.method, [source], config, args.seed, lambda: progress.advance(task))
+        row = run_episode(args.method, [source], config, args.seed, lambda: progress.advance(task),
+                          save_episode=args.save_episode)
     if not args.json:
         width = max(map(len, row))
         for key, value in row.items():

@@ -2,28 +2,76 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
 from colmar.baselines import make_policy
 from colmar.env import EnvConfig, ReconstructionEnv
+from colmar.geometry import PinholeCamera, extrinsic_matrices
 from colmar.metrics import coverage_curve_auc
+
+SAVED_VIEW_SIZE = (128, 96)  # RGB-D saved for 3DGS, beside the 64x64 policy view (DESIGN.md)
 
 # A row depends only on (method, scene, config, seed): no timings, so reruns are identical.
 ROW_KEYS = ("method", "scene", "agents", "budget", "seed", "coverage", "coverage_all", "accuracy", "chamfer_cm",
             "collision_rate", "coverage_auc", "steps")
 
 
-def run_episode(method: str, scenes, config: EnvConfig, seed: int, progress=None) -> dict:
+def run_episode(method: str, scenes, config: EnvConfig, seed: int, progress=None,
+                save_episode: str | Path | None = None) -> dict:
     """Run one episode with fixed start poses for (scene, seed); returns the evaluation row."""
-    return run_episode_with_curve(method, scenes, config, seed, progress)[0]
+    return run_episode_with_curve(method, scenes, config, seed, progress, save_episode)[0]
 
 
-def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, progress=None) -> tuple[dict, list]:
-    """`run_episode`, plus the episode's coverage curve (coverage % after each step, 4 decimals)."""
+class EpisodeRecorder:
+    """Renders and keeps RGB-D at every agent pose of an episode, for a later 3DGS fit."""
+
+    def __init__(self, env: ReconstructionEnv):
+        width, height = SAVED_VIEW_SIZE
+        self.env = env
+        self.camera = PinholeCamera(width, height, env.config.sensor.hfov_deg, env.config.sensor.max_range)
+        self.rgb, self.depth, self.poses, self.steps = [], [], [], []
+
+    def record(self) -> None:
+        depth, rgb = self.env.scene.renderer.render(self.camera, extrinsic_matrices(self.env.poses))
+        self.rgb.append(rgb)
+        self.depth.append(depth)
+        self.poses.append(self.env.poses.copy())
+        self.steps.append(np.full(len(self.env.poses), len(self.steps)))
+
+    def save(self, folder: str | Path, row: dict, source) -> Path:
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        poses = np.concatenate(self.poses)
+        np.savez_compressed(folder / "views.npz", rgb=np.concatenate(self.rgb), depth=np.concatenate(self.depth),
+                            poses=poses, extrinsics=extrinsic_matrices(poses), step=np.concatenate(self.steps),
+                            agent=np.tile(np.arange(len(self.env.poses)), len(self.poses)))
+        points, colors = self.env.team_map.tsdf.extract_point_cloud()
+        np.savez_compressed(folder / "tsdf_points.npz", points=points, colors=colors)
+        meta = {"camera": dataclasses.asdict(self.camera), "scene": dataclasses.asdict(source), "metrics": row,
+                "env_config": dataclasses.asdict(self.env.config)}
+        (folder / "episode.json").write_text(json.dumps(meta, indent=2) + "\n")
+        return folder
+
+
+def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, progress=None,
+                           save_episode: str | Path | None = None) -> tuple[dict, list]:
+    """`run_episode`, plus the episode's coverage curve (coverage % after each step, 4 decimals).
+    With `save_episode`, the episode's RGB-D views, poses and metrics are written to that folder."""
     policy = make_policy(method)
     env = ReconstructionEnv(scenes, config)
     observations, _ = env.reset(seed=seed, options={"scene_index": 0})
+    recorder = EpisodeRecorder(env) if save_episode else None
     policy.reset(env, seed)
+    if recorder:
+        recorder.record()
     while env.agents:
         observations, *_ = env.step(policy.act(env, observations))
+        if recorder:
+            recorder.record()
         if progress is not None:
             progress()
     metrics = env.episode_metrics()
@@ -32,5 +80,8 @@ def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, pr
                                                     "collision_rate")},
            "coverage_auc": coverage_curve_auc(env.coverage_curve), "steps": env.step_count}
     curve = [round(float(value), 4) for value in env.coverage_curve]
+    row = {key: (round(float(value), 4) if isinstance(value, float) else value) for key, value in row.items()}
+    if recorder:
+        recorder.save(save_episode, row, env.sources[0])
     env.close()
-    return {key: (round(float(value), 4) if isinstance(value, float) else value) for key, value in row.items()}, curve
+    return row, curve

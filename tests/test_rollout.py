@@ -1,0 +1,57 @@
+"""`colmar rollout`: one episode from the CLI, its results row and the saved episode for 3DGS."""
+
+import json
+
+import numpy as np
+import pytest
+
+from colmar.cli import main
+from tests.conftest import shared_scene
+
+
+def last_json_line(text: str) -> dict:
+    return json.loads(text.strip().splitlines()[-1])
+
+
+def test_rollout_json_row_and_saved_episode(tmp_path, capsys):
+    out = tmp_path / "episode"
+    assert main(["rollout", "--method", "random", "--scene", "procedural:3:rooms=1", "--agents", "2", "--budget", "6",
+                 "--seed", "1", "--json", "--save-episode", str(out), "sensor.width=32", "sensor.height=32",
+                 "observation.map_size=32"]) == 0
+    row = last_json_line(capsys.readouterr().out)
+    for key in ("method", "scene", "agents", "budget", "seed", "coverage", "coverage_all", "accuracy", "chamfer_cm",
+                "collision_rate"):
+        assert key in row
+    assert (row["agents"], row["budget"], row["steps"]) == (2, 6, 6)
+    assert 0 <= row["coverage_all"] <= row["coverage"] <= 100
+    with np.load(out / "views.npz") as views:
+        assert views["rgb"].shape == (14, 96, 128, 3) and views["depth"].shape == (14, 96, 128)  # (T+1) x N views
+        assert views["extrinsics"].shape == (14, 4, 4) and (views["depth"] > 0).mean() > 0.5
+    meta = json.loads((out / "episode.json").read_text())
+    assert meta["metrics"] == row and meta["camera"]["width"] == 128
+    with np.load(out / "tsdf_points.npz") as cloud:
+        assert len(cloud["points"]) > 100
+
+
+def test_same_seed_same_row(capsys):
+    command = ["rollout", "--method", "random", "--scene", "procedural:3:rooms=1", "--budget", "5", "--json",
+               "sensor.width=32", "sensor.height=32", "observation.map_size=32"]
+    rows = []
+    for _ in range(2):
+        assert main(command) == 0
+        rows.append(last_json_line(capsys.readouterr().out))
+    assert rows[0] == rows[1]
+
+
+def test_unknown_method_is_a_one_line_error(capsys):
+    assert main(["rollout", "--method", "smart", "--budget", "2"]) == 2
+    assert "unknown method 'smart'" in capsys.readouterr().err
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("name", ["living-room.ply", "bathroom.ply"])
+def test_random_rollout_on_shared_scenes_from_the_cli(name, capsys):
+    assert main(["rollout", "--method", "random", "--scene", str(shared_scene(name)), "--up-axis", "y",
+                 "--agents", "2", "--budget", "10", "--json"]) == 0
+    row = last_json_line(capsys.readouterr().out)
+    assert row["steps"] == 10 and row["coverage"] > 0
