@@ -24,7 +24,8 @@ ONE_ROOM = "procedural:3:rooms=1"
 def test_registry_names_and_labels():
     assert {"random", "greedy", "frontier", "oracle"} <= set(METHODS)
     assert method_label("oracle") == "oracle (reference, GT access)" and method_label("greedy") == "greedy"
-    with pytest.raises(ColmarError, match="unknown method"):
+    assert method_label("ckpt:runs/x/last.pt@ours") == "ours"
+    with pytest.raises(ColmarError, match="last.pt: checkpoint not found"):
         check_method("ckpt:runs/x/last.pt@ours")
     with pytest.raises(ColmarError, match="unknown method"):
         make_policy("nope")

@@ -68,5 +68,5 @@ def test_ray_workers_give_the_same_results(first_run, tmp_path):
 
 def test_unknown_and_checkpoint_methods_fail_clearly(tmp_path, capsys):
     assert main(["evaluate", "--methods", "random,ckpt:runs/x/last.pt@ours", "--out", str(tmp_path), "--quiet"]) == 2
-    assert "unknown method 'ckpt:runs/x/last.pt@ours'" in capsys.readouterr().err
+    assert "runs/x/last.pt: checkpoint not found" in capsys.readouterr().err  # checked before any episode runs
     assert not (tmp_path / "results.jsonl").exists()

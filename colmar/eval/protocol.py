@@ -235,7 +235,8 @@ def plot_curves(curves: list[dict], methods: Sequence[str], out_dir: Path) -> li
         ax.set(title=f"{method_label(method)}: coverage vs step", xlabel="step", ylabel="coverage % (observable)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-        path = out_dir / f"coverage_{re.sub(r'[^A-Za-z0-9_.-]+', '_', method_label(method))}.png"
+        name = method_label(method) if method.startswith("ckpt:") else method  # a checkpoint by its label
+        path = out_dir / f"coverage_{re.sub(r'[^A-Za-z0-9_.-]+', '_', name)}.png"
         fig.tight_layout()
         fig.savefig(path, dpi=120)
         plt.close(fig)

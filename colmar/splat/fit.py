@@ -56,9 +56,17 @@ class SplatFitConfig:
     refine_start_iter: int | None = None  # iterations // 10
     refine_stop_iter: int | None = None  # iterations * 2 // 3
     refine_every: int = 100
-    reset_every: int | None = None  # iterations // 3 (also gates pruning of too-big Gaussians)
-    grow_grad2d: float = 0.0002
+    # iterations // 3. gsplat 1.5.3 never resets opacities (its test `step % reset_every == 0 & step > 0`
+    # is always false), so in effect this only starts the pruning of too-big Gaussians.
+    reset_every: int | None = None
+    # None: gsplat's 0.0002 at ~1000 px, scaled by (1000 / max(W, H)) ** 0.4: image-plane
+    # gradients of a fixed scene grow at low resolution (measured on the box room: median
+    # 5.9e-4 / 7.9e-4 / 9.7e-4 at 128 / 64 / 32 px wide).
+    grow_grad2d: float | None = None
     prune_opa: float = 0.005
+    # Gaussian budget: at most max_gaussians and at most (training pixels) / pixels_per_gaussian
+    # (never below the initial count); above it the lowest-opacity Gaussians are removed.
+    pixels_per_gaussian: float = 2.0
     log_every: int = 50
 
     def resolved(self) -> dict:
@@ -70,6 +78,11 @@ class SplatFitConfig:
         values["reset_every"] = self.reset_every if self.reset_every is not None else max(1, n // 3)
         return values
 
+    def grow_grad2d_for(self, width: int, height: int) -> float:
+        if self.grow_grad2d is not None:
+            return self.grow_grad2d
+        return 0.0002 * max(1.0, 1000.0 / max(width, height)) ** 0.4
+
 
 # ---------------------------------------------------------------------------- rendering
 
@@ -78,10 +91,15 @@ def _rasterization():
     return rasterization
 
 
-def _views_to_tensors(extrinsics, cameras) -> tuple[torch.Tensor, torch.Tensor]:
+def fit_device(backend: str = "auto") -> torch.device:
+    """CUDA when the backend may use gsplat and CUDA is available, else CPU."""
+    return torch.device("cuda") if backend in ("auto", "gsplat") and torch.cuda.is_available() else torch.device("cpu")
+
+
+def _views_to_tensors(extrinsics, cameras, device="cpu") -> tuple[torch.Tensor, torch.Tensor]:
     viewmats = torch.as_tensor(np.asarray(extrinsics, dtype=np.float64).reshape(-1, 4, 4), dtype=torch.float32)
     Ks = torch.as_tensor(np.stack([camera.intrinsic for camera in cameras]), dtype=torch.float32)
-    return viewmats, Ks
+    return viewmats.to(device), Ks.to(device)
 
 
 def rasterize(params, viewmats: torch.Tensor, Ks: torch.Tensor, width: int, height: int, sh_degree: int,
@@ -104,7 +122,7 @@ def render_gaussians(params, extrinsics, camera: PinholeCamera, backend: str = "
     rgbs, depths, alphas = [], [], []
     for start in range(0, len(extrinsics), batch):
         chunk = extrinsics[start:start + batch]
-        viewmats, Ks = _views_to_tensors(chunk, [camera] * len(chunk))
+        viewmats, Ks = _views_to_tensors(chunk, [camera] * len(chunk), params["means"].device)
         colors, alpha, _ = rasterize(params, viewmats, Ks, camera.width, camera.height, degree, backend)
         rgbs.append(colors[..., :3].clamp(0, 1).cpu().numpy())
         depths.append(torch.nan_to_num(colors[..., 3]).cpu().numpy())
@@ -199,7 +217,7 @@ def _cap_gaussians(params, optimizers, strategy_state, cap: int) -> int:
     if excess <= 0:
         return 0
     order = torch.argsort(params["opacities"].detach().flatten(), stable=True)
-    mask = torch.zeros(len(params["means"]), dtype=torch.bool)
+    mask = torch.zeros(len(params["means"]), dtype=torch.bool, device=params["means"].device)
     mask[order[:excess]] = True
     remove(params=params, optimizers=optimizers, state=strategy_state, mask=mask)
     return excess
@@ -223,36 +241,40 @@ def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitCon
         raise ValueError("fit_gaussians: all views must have the same image size")
     if init_points is None or len(init_points) == 0:
         init_points, init_colors = points_from_views(views, seed=config.seed)
+    device = fit_device(backend)
     params = init_params(init_points, init_colors, voxel=config.init_voxel, max_count=config.init_max,
-                         sh_degree=config.sh_degree, init_opacity=config.init_opacity, seed=config.seed)
+                         sh_degree=config.sh_degree, init_opacity=config.init_opacity, seed=config.seed).to(device)
     extrinsics = np.stack([np.asarray(view[2], dtype=np.float64) for view in views])
     scene_scale = config.scene_scale or _scene_scale(extrinsics, np.asarray(init_points).reshape(-1, 3))
     optimizers = _optimizers(params, config, scene_scale)
     means_decay = torch.optim.lr_scheduler.ExponentialLR(
         optimizers["means"], gamma=config.lr_means_final_factor ** (1.0 / max(1, config.iterations)))
 
-    gt_rgb = torch.as_tensor(np.stack([np.asarray(view[0]) for view in views])).float() / 255.0
-    gt_depth = torch.as_tensor(np.stack([np.asarray(view[1], dtype=np.float32) for view in views]))
-    viewmats_all, Ks_all = _views_to_tensors(extrinsics, [view[3] for view in views])
+    gt_rgb = torch.as_tensor(np.stack([np.asarray(view[0]) for view in views])).to(device).float() / 255.0
+    gt_depth = torch.as_tensor(np.stack([np.asarray(view[1], dtype=np.float32) for view in views])).to(device)
+    viewmats_all, Ks_all = _views_to_tensors(extrinsics, [view[3] for view in views], device)
 
     strategy = state = None
     if config.densify:
         from gsplat.strategy import DefaultStrategy
 
         strategy = DefaultStrategy(
-            prune_opa=config.prune_opa, grow_grad2d=config.grow_grad2d,
+            prune_opa=config.prune_opa, grow_grad2d=config.grow_grad2d_for(width, height),
             refine_start_iter=resolved["refine_start_iter"], refine_stop_iter=resolved["refine_stop_iter"],
             refine_every=config.refine_every, reset_every=resolved["reset_every"], absgrad=False)
         strategy.check_sanity(params, optimizers)
         state = strategy.initialize_state(scene_scale=scene_scale)
 
+    pixels = gt_depth.numel()
+    budget = max(len(params["means"]), min(config.max_gaussians, int(pixels / config.pixels_per_gaussian)))
     stats = {"initial_gaussians": len(params["means"]), "scene_scale": scene_scale, "views": len(views),
-             "width": width, "height": height, "backend": backend, "losses": [], "capped": 0}
+             "gaussian_budget": budget, "width": width, "height": height, "backend": backend,
+             "device": str(device), "losses": [], "capped": 0}
     batch = min(config.batch_size, len(views))
     start = time.perf_counter()
     for step in range(config.iterations):
         sh_degree = min(step // resolved["sh_degree_interval"], config.sh_degree)
-        ids = torch.randperm(len(views), generator=generator)[:batch]
+        ids = torch.randperm(len(views), generator=generator)[:batch].to(device)
         colors, alphas, info = rasterize(params, viewmats_all[ids], Ks_all[ids], width, height, sh_degree, backend)
         if strategy is not None:
             strategy.step_pre_backward(params, optimizers, state, step, info)
@@ -261,7 +283,7 @@ def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitCon
         l1 = (rgb - target).abs().mean()
         ssim_value = ssim_loss_map(rgb.permute(0, 3, 1, 2), target.permute(0, 3, 1, 2))
         loss = (1 - config.ssim_lambda) * l1 + config.ssim_lambda * (1 - ssim_value)
-        depth_l1 = torch.zeros(())
+        depth_l1 = torch.zeros((), device=device)
         if config.depth_weight > 0:
             depth = torch.nan_to_num(colors[..., 3])
             target_depth = gt_depth[ids]
@@ -270,23 +292,22 @@ def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitCon
                 depth_l1 = (depth[valid] - target_depth[valid]).abs().mean()
                 loss = loss + config.depth_weight * depth_l1
         loss.backward()
-        if strategy is not None:
-            strategy.step_post_backward(params, optimizers, state, step, info, packed=False)
         for optimizer in optimizers.values():
             optimizer.step()
             optimizer.zero_grad(set_to_none=True)
         means_decay.step()
-        if strategy is not None and len(params["means"]) > config.max_gaussians:
-            stats["capped"] += _cap_gaussians(params, optimizers, state, config.max_gaussians)
+        if strategy is not None:  # after the optimizer step, as gsplat's simple_trainer
+            strategy.step_post_backward(params, optimizers, state, step, info, packed=False)
+        if strategy is not None and len(params["means"]) > budget:
+            stats["capped"] += _cap_gaussians(params, optimizers, state, budget)
         if step % config.log_every == 0 or step == config.iterations - 1:
-            record = {"step": step, "loss": float(loss.detach()), "l1": float(l1.detach()), "ssim": float(ssim_value.detach()),
-                      "depth_l1": float(depth_l1.detach()), "gaussians": len(params["means"]), "sh_degree": sh_degree}
+            record = {"step": step, "loss": float(loss.detach()), "l1": float(l1.detach()),
+                      "ssim": float(ssim_value.detach()), "depth_l1": float(depth_l1.detach()),
+                      "gaussians": len(params["means"]), "sh_degree": sh_degree}
             stats["losses"].append(record)
             if progress is not None:
                 progress(step, record)
     stats.update({"iterations": config.iterations, "gaussians": len(params["means"]),
                   "seconds": time.perf_counter() - start, "sh_degree": config.sh_degree,
                   "config": resolved})
-    for value in params.values():
-        value.requires_grad_(True)
     return params, stats

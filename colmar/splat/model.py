@@ -105,7 +105,7 @@ def init_params(points: np.ndarray, colors: np.ndarray, voxel: float = 0.1, max_
     shN = np.zeros((n, num_sh_bases(sh_degree) - 1, 3))
 
     def param(array):
-        return torch.nn.Parameter(torch.as_tensor(np.ascontiguousarray(array), dtype=dtype))
+        return torch.nn.Parameter(torch.tensor(np.asarray(array), dtype=dtype).contiguous())
 
     return torch.nn.ParameterDict({
         "means": param(points),

@@ -41,7 +41,8 @@ def test_views(scene, camera: PinholeCamera, count: int = 8, seed: int = 0) -> n
             valid = image > 0
             if valid.mean() < MIN_VALID or np.median(image[valid]) < MIN_MEDIAN_DEPTH:
                 continue
-            if chosen_poses and np.linalg.norm(np.asarray(chosen_poses)[:, :3] - pose[:3], axis=1).min() < MIN_SEPARATION:
+            if chosen_poses and \
+                    np.linalg.norm(np.asarray(chosen_poses)[:, :3] - pose[:3], axis=1).min() < MIN_SEPARATION:
                 continue
             chosen_poses.append(pose)
             if len(chosen_poses) == count:
