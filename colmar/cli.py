@@ -163,8 +163,19 @@ def build_parser() -> argparse.ArgumentParser:
     splat_bench.add_argument("--json", action="store_true")
     splat_bench.set_defaults(handler=_bench_splat)
 
+    reconstruct = commands.add_parser("reconstruct", help="fit 3DGS to a saved episode; PSNR/SSIM/LPIPS/depth L1 "
+                                                          "on held-out test views")
+    reconstruct.add_argument("episode", help="folder written by `colmar rollout --save-episode`")
+    reconstruct.add_argument("--out", required=True, help="output folder (gaussians.ply, test_views.png, metrics.json)")
+    reconstruct.add_argument("--backend", default="auto", choices=("auto", "cpu", "gsplat"),
+                             help="auto: gsplat on CUDA, else the CPU rasterizer")
+    reconstruct.add_argument("--iterations", type=int, default=3000, help="optimisation steps (default 3000)")
+    reconstruct.add_argument("--json", action="store_true", help="last line: the metrics as one JSON object")
+    reconstruct.set_defaults(handler=_reconstruct)
+
     demo = commands.add_parser("demo", help="the main job at demo size; prints where its results are")
     demo.add_argument("--out", default="demo-output", help="output folder (default: demo-output)")
+    demo.add_argument("--splat-iterations", type=int, default=300, help="3DGS fit steps (default 300)")
     demo.add_argument("--scene", default="procedural:1", help="scene of the simulation overview (default: procedural:1)")
     demo.add_argument("overrides", nargs="*", metavar="key.path=value",
                       help="overrides of the training config (configs/local.yaml), e.g. train.iterations=50")
@@ -264,6 +275,23 @@ def _bench_sensing(args) -> int:
     from colmar.bench.sensing import run_sensing_benchmark
 
     return run_sensing_benchmark(args)
+
+
+def _reconstruct(args) -> int:
+    from rich.progress import Progress
+
+    from colmar.splat.reconstruct import reconstruct_episode
+
+    with Progress(transient=True) as progress:
+        task = progress.add_task("fitting 3DGS", total=args.iterations)
+        result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,
+                                     lambda step, stats: progress.update(task, completed=step))
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key:>16}  {value}")
+    return 0
 
 
 def _bench_env(args) -> int:

@@ -3,7 +3,8 @@
 1. a look at the simulation: one camera flies through a procedural scene and fuses
    the shared TSDF and occupancy maps (overview.png, tsdf_mesh.ply);
 2. local training with 2 Ray rollout workers on procedural scenes (configs/local.yaml);
-3. an evaluation of the trained policy against the baselines on held-out scenes.
+3. an evaluation of the trained policy against the baselines on held-out scenes;
+4. a 3DGS reconstruction of one evaluation episode, scored on held-out test views.
 Everything lands in one folder, and the last line says where.
 """
 
@@ -119,6 +120,17 @@ def evaluate_demo(config, checkpoint: Path, out: Path) -> dict:
                           out / "eval", workers=config.train.workers, config=config.env)
 
 
+def reconstruct_demo(config, checkpoint: Path, out: Path, iterations: int) -> dict:
+    """Save one episode of the trained team on the first evaluation scene, then fit 3DGS to it."""
+    from colmar.rollout import run_episode
+    from colmar.scenes.spec import parse_scene_specs
+    from colmar.splat.reconstruct import reconstruct_episode
+
+    source = parse_scene_specs(config.scenes.eval)[0]
+    run_episode(f"ckpt:{checkpoint.resolve()}@colmar", [source], config.env, 0, save_episode=out / "episode")
+    return reconstruct_episode(out / "episode", out / "reconstruction", iterations=iterations)
+
+
 def run_demo(args) -> int:
     from colmar.plots import plot_training
 
@@ -129,17 +141,24 @@ def run_demo(args) -> int:
         raise ColmarError(f"{out} already holds a demo; pass --out to another folder or delete it")
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    print("1/3 simulation: one camera through a procedural scene")
+    print("1/4 simulation: one camera through a procedural scene")
     overview = simulation_overview(args.scene, out)
-    print("2/3 training: 2 rollout workers on Ray, the learner in this process")
+    print("2/4 training: 2 rollout workers on Ray, the learner in this process")
     config, trainer = train_locally(out, list(args.overrides))
     plot_training(out / "run")
-    print("3/3 evaluation: the trained policy against the baselines on held-out scenes")
-    evaluation = evaluate_demo(config, trainer.run_dir / "checkpoints" / f"ckpt_{trainer.iteration:06d}.pt", out)
+    print("3/4 evaluation: the trained policy against the baselines on held-out scenes")
+    checkpoint = trainer.run_dir / "checkpoints" / f"ckpt_{trainer.iteration:06d}.pt"
+    evaluation = evaluate_demo(config, checkpoint, out)
+    print("4/4 reconstruction: 3DGS fit to one episode of the trained team, on held-out test views")
+    reconstruction = reconstruct_demo(config, checkpoint, out, args.splat_iterations)
     summary = {"overview": overview, "iterations": trainer.iteration, "agent_steps": trainer.env_steps,
-               "evaluation": evaluation["summary"], "seconds": round(time.perf_counter() - started, 1)}
+               "evaluation": evaluation["summary"], "reconstruction": reconstruction,
+               "seconds": round(time.perf_counter() - started, 1)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print((out / "eval" / "tables.md").read_text())
+    print("3DGS on held-out test views: " + ", ".join(f"{key} {reconstruction[key]}" for key in
+                                                      ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm")))
     print(f"results in {out.resolve()}: overview.png, run/ (metrics, checkpoints, W&B files, "
-          f"figures/training_dynamics.png), eval/ (results.jsonl, summary.csv, tables.md, figures), summary.json")
+          f"figures/training_dynamics.png), eval/ (results.jsonl, summary.csv, tables.md, figures), "
+          f"episode/, reconstruction/ (gaussians.ply, test_views.png, metrics.json), summary.json")
     return 0

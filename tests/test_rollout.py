@@ -55,3 +55,26 @@ def test_random_rollout_on_shared_scenes_from_the_cli(name, capsys):
                  "--agents", "2", "--budget", "10", "--json"]) == 0
     row = last_json_line(capsys.readouterr().out)
     assert row["steps"] == 10 and row["coverage"] > 0
+
+
+def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
+    episode, out = tmp_path / "episode", tmp_path / "splat"
+    assert main(["rollout", "--method", "frontier", "--scene", "procedural:3:rooms=1", "--budget", "8",
+                 "--save-episode", str(episode), "--json"]) == 0
+    capsys.readouterr()
+    assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "40", "--backend", "cpu",
+                 "--json"]) == 0
+    result = last_json_line(capsys.readouterr().out)
+    for key in ("psnr", "ssim", "lpips", "depth_l1_cm", "gaussians", "seconds"):
+        assert key in result
+    assert result["psnr"] > 10 and 0 < result["ssim"] <= 1 and 0 <= result["lpips"] <= 1
+    assert result["psnr_observed"] >= result["psnr"]  # what the team saw reconstructs better than what it missed
+    from colmar.splat.export import load_ply
+
+    assert len(load_ply(out / "gaussians.ply")["means"]) == result["gaussians"]
+    assert (out / "test_views.png").is_file()
+
+
+def test_reconstruct_rejects_a_folder_that_is_not_an_episode(tmp_path, capsys):
+    assert main(["reconstruct", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert "not a saved episode" in capsys.readouterr().err
