@@ -150,3 +150,31 @@ def test_batched_envs_reset_in_the_same_step_and_keep_final_observation():
     assert {slot for _, slot in ended} == {0, 1}
     assert len({step for step, _ in ended}) == 2  # staggered: the slots do not end on the same step
     assert batch.episode_counts == [2, 2]
+
+
+def test_action_mask_marks_translations_that_would_collide():
+    config = EnvConfig(num_agents=2, budget=12, sensor=SensorConfig(width=32, height=32),
+                       observation=ObservationConfig(map_size=32), action_mask=True)
+    env = ReconstructionEnv(ONE_ROOM, config)
+    observations, _ = env.reset(seed=0)
+    assert env.observation_space("agent_0").contains(observations["agent_0"])
+    rng = np.random.default_rng(0)
+    masked_seen = False
+    for _ in range(10):
+        masks = np.stack([observations[a]["action_mask"] for a in env.agents])
+        assert (masks[:, 6:] == 1).all()  # turning is never blocked
+        masked_seen |= bool((masks == 0).any())
+        # an agent that takes a masked translation is blocked by the scene (teammates aside)
+        actions = {a: int(rng.integers(10)) for a in env.agents}
+        before = env.poses.copy()
+        observations, _, _, _, infos = env.step(actions)
+        for i, agent in enumerate(actions):
+            if masks[i, actions[agent]] == 0:
+                assert infos[agent]["blocked"] and np.allclose(env.poses[i], before[i])
+    # walk one agent into a wall: its forward move ends up masked
+    env.reset(seed=0)
+    for _ in range(40):
+        if env.action_masks()[0, 0] == 0:
+            break
+        env.step({"agent_0": 0, "agent_1": 6})
+    assert env.action_masks()[0, 0] == 0

@@ -153,3 +153,11 @@ def test_refuses_to_overwrite_an_existing_run(tmp_path):
     Trainer(ci_config("train.iterations=1"), run_dir).run(show_progress=False)
     with pytest.raises(Exception, match="already holds a run"):
         Trainer(ci_config(), run_dir)
+
+
+def test_training_with_action_masking(tmp_path):
+    with pytest.raises(ConfigError, match="env.action_mask"):
+        Trainer(ci_config("policy.action_masking=true"), tmp_path / "bad")
+    Trainer(ci_config("policy.action_masking=true", "env.action_mask=true", "train.iterations=1"),
+            tmp_path / "run").run(show_progress=False)
+    assert read_metrics(tmp_path / "run")[-1]["iteration"] == 1

@@ -51,7 +51,6 @@ class CheckpointPolicy:
 
     def act(self, env, observations: dict) -> dict[str, int]:
         agents = list(env.agents)
-        batch = {key: np.stack([observations[agent][key] for agent in agents]) for key in
-                 ("spatial", "pose", "pose_history")}
+        batch = {key: np.stack([observations[agent][key] for agent in agents]) for key in observations[agents[0]]}
         actions, _, _ = self.model.act(decode_observations(batch), self.generator, greedy=self.greedy)
         return dict(zip(agents, actions.tolist()))

@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from colmar.bench.common import limit_threads, machine_description, report
+from colmar.bench.env import reference_agent_steps
 
 
 def run_sensing_benchmark(args) -> int:
@@ -44,12 +45,21 @@ def run_sensing_benchmark(args) -> int:
             timings[key].append(1000.0 * seconds)
     warmup = min(5, len(extrinsics) // 4)  # the first casts of a fresh grid pay one-off allocation
     figures = {key: round(float(np.median(values[warmup:])), 3) for key, values in timings.items()}
+    # Same-run baseline: plain Open3D calls on the same poses and settings (render, integrate, two casts).
+    reference_ms = 1000.0 * reference_agent_steps(
+        scene.mesh.vertices, scene.mesh.faces, poses, camera.width, camera.height, camera.hfov_deg,
+        camera.max_range, config.voxel_size, config.block_resolution, config.trunc_voxels)
+    ours_ms = figures["render_ms"] + figures["integrate_ms"] + 2 * figures["raycast_ms"]
     payload = {**figures, "integrate_plus_raycast_ms": round(figures["integrate_ms"] + figures["raycast_ms"], 3),
+               "reference_agent_step_ms": round(reference_ms, 3), "agent_step_ms": round(ours_ms, 3),
+               "ratio_to_reference": round(ours_ms / reference_ms, 3),
                "resolution": args.resolution, "voxel_size": config.voxel_size, "cell_size": scene.grid.cell_size,
                "frames": len(extrinsics), "threads": args.threads, "scene": scene.name,
                "tsdf_blocks": tsdf.num_blocks, **machine_description()}
     rows = [(name, f"{payload[name]:8.3f} ms") for name in
             ("render_ms", "integrate_ms", "raycast_ms", "integrate_plus_raycast_ms", "occupancy_ms")]
+    rows.append(("render+integrate+2 casts", f"{ours_ms:8.3f} ms vs {reference_ms:.3f} ms plain Open3D "
+                                             f"(ratio {payload['ratio_to_reference']:.2f})"))
     rows.append(("setting", f"{args.resolution}x{args.resolution} depth, {config.voxel_size} m voxels, "
                             f"{scene.grid.cell_size} m cells, {args.threads} thread(s), median of {len(extrinsics) - warmup} frames"))
     report(f"sensing benchmark on {scene.name}", rows, payload, args.json)

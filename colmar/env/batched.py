@@ -20,7 +20,8 @@ OBSERVATION_KEYS = ("spatial", "pose", "pose_history")
 
 
 def stack_observations(per_slot: list[dict[str, dict[str, np.ndarray]]], agents: list[str]) -> dict[str, np.ndarray]:
-    return {key: np.stack([obs[agent][key] for obs in per_slot for agent in agents]) for key in OBSERVATION_KEYS}
+    keys = per_slot[0][agents[0]].keys()  # OBSERVATION_KEYS, plus action_mask when the env adds it
+    return {key: np.stack([obs[agent][key] for obs in per_slot for agent in agents]) for key in keys}
 
 
 STAGGER_STREAM = 1  # a second random stream per slot, for its staggering steps

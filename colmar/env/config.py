@@ -59,6 +59,8 @@ class EnvConfig:
     rotation_step_deg: float = option(15.0, "yaw/pitch primitive step (degrees)", low=1.0, high=90.0)
     max_pitch_deg: float = option(45.0, "pitch is clamped to +-this (degrees)", low=0.0, high=89.0)
     end_without_frontier: bool = option(True, "end the episode early when no frontier remains")
+    action_mask: bool = option(False, "add an 'action_mask' observation: 0 for translations known to collide "
+                                      "with the scene or leave the flight volume (for policy.action_masking)")
     sensor: SensorConfig = section(SensorConfig, "policy camera")
     map: MapConfig = section(MapConfig, "shared TSDF and occupancy grids")
     observation: ObservationConfig = section(ObservationConfig, "observation shapes")

@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from colmar.env.config import EnvConfig
+from colmar.env.primitives import num_primitives
 from colmar.mapping.occupancy import TOP_FREE, TOP_FRONTIER, TOP_OCCUPIED, TOP_UNKNOWN
 
 DEPTH_CHANNEL = 0
@@ -31,11 +32,14 @@ _EGO_CODES = (TOP_FREE, TOP_OCCUPIED, TOP_FRONTIER, TOP_UNKNOWN)
 
 def observation_space(config: EnvConfig) -> spaces.Dict:
     size, history = config.observation.map_size, config.observation.pose_history
-    return spaces.Dict({
+    parts = {
         "spatial": spaces.Box(0.0, 1.0, (NUM_SPATIAL_CHANNELS, size, size), np.float32),
         "pose": spaces.Box(-1.0, 1.0, (POSE_SIZE,), np.float32),
         "pose_history": spaces.Box(-1.0, 1.0, (history, POSE_SIZE), np.float32),
-    })
+    }
+    if config.action_mask:
+        parts["action_mask"] = spaces.Box(0.0, 1.0, (num_primitives(config.stay_action),), np.float32)
+    return spaces.Dict(parts)
 
 
 def pose_descriptors(poses: np.ndarray, bounds: np.ndarray) -> np.ndarray:

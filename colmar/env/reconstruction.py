@@ -17,7 +17,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from colmar.env import rewards
-from colmar.env.collision import resolve_moves
+from colmar.env.collision import blocked_by_scene, resolve_moves
 from colmar.env.config import EnvConfig
 from colmar.env.observations import ObservationBuilder, observation_space, pose_descriptors
 from colmar.env.primitives import IS_TRANSLATION, apply_primitives, num_primitives
@@ -165,8 +165,24 @@ class ReconstructionEnv(ParallelEnv):
                                        self.poses)
         history = np.stack(self.pose_history, axis=1)  # (N, H, 7), oldest first
         current = pose_descriptors(self.poses, self.scene.bounds)
-        return {agent: {"spatial": spatial[i], "pose": current[i], "pose_history": history[i]}
-                for i, agent in enumerate(self.possible_agents[:len(self.poses)])}
+        observations = {agent: {"spatial": spatial[i], "pose": current[i], "pose_history": history[i]}
+                        for i, agent in enumerate(self.possible_agents[:len(self.poses)])}
+        if self.config.action_mask:
+            for agent, mask in zip(observations, self.action_masks()):
+                observations[agent]["action_mask"] = mask
+        return observations
+
+    def action_masks(self) -> np.ndarray:
+        """(N, A) float32: 0 for each translation whose swept path would hit the scene or leave the
+        flight volume (teammates are ignored: their moves are not known in advance), else 1."""
+        config, count = self.config, len(self.poses)
+        actions = np.arange(self._action_space.n)
+        proposals = apply_primitives(np.repeat(self.poses, len(actions), axis=0), np.tile(actions, count),
+                                     config.translation_step, np.deg2rad(config.rotation_step_deg),
+                                     np.deg2rad(config.max_pitch_deg))
+        starts = np.repeat(self.poses[:, :3], len(actions), axis=0)
+        blocked = blocked_by_scene(self.scene, starts, proposals[:, :3], config.agent_radius)
+        return (~blocked).reshape(count, len(actions)).astype(np.float32)
 
     # ---------------------------------------------------------------- metrics
     def episode_metrics(self, with_reconstruction: bool = True) -> dict:

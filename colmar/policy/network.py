@@ -31,6 +31,7 @@ class PolicyConfig:
     transformer_layers: int = option(2, "transformer encoder layers", low=1, high=12)
     transformer_heads: int = option(4, "attention heads (must divide hidden_size)", low=1, high=32)
     inputs: str = option("all", "spatial inputs the policy sees (input ablation)", choices=("all", "local", "global"))
+    action_masking: bool = option(False, "never pick moves known to collide (needs env.action_mask: true)")
 
 
 def _channel_mask(inputs: str) -> torch.Tensor:
@@ -88,7 +89,12 @@ class ColmarPolicy(nn.Module):
     def forward(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         """Logits (B, A) and values (B,)."""
         h = self.features(observations)
-        return self.actor(h), self.critic(h).squeeze(-1)
+        logits = self.actor(h)
+        if self.config.action_masking:
+            if "action_mask" not in observations:
+                raise ValueError("policy.action_masking needs the env's action_mask observation (env.action_mask: true)")
+            logits = logits.masked_fill(observations["action_mask"] < 0.5, -1e9)
+        return logits, self.critic(h).squeeze(-1)
 
     def evaluate(self, observations, actions: torch.Tensor):
         """Log-probabilities of `actions`, entropies and values: what the PPO loss needs."""

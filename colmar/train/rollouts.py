@@ -18,12 +18,15 @@ from colmar.env import ReconstructionEnv
 from colmar.env.batched import BatchedEnvs
 from colmar.env.primitives import num_primitives
 from colmar.env.reconstruction import REWARD_TERMS
+from colmar.errors import ConfigError
 from colmar.policy import ColmarPolicy
 from colmar.scenes.spec import parse_scene_specs
 from colmar.train.config import ExperimentConfig
 
 
 def build_policy(config: ExperimentConfig) -> ColmarPolicy:
+    if config.policy.action_masking and not config.env.action_mask:
+        raise ConfigError("policy.action_masking: true needs env.action_mask: true (the mask is an observation)")
     return ColmarPolicy(config.policy, config.env.observation.map_size, config.env.observation.pose_history,
                         num_primitives(config.env.stay_action))
 
@@ -37,8 +40,9 @@ def decode_observations(observations: dict[str, np.ndarray], device="cpu") -> di
     """Network inputs from stored observations (uint8 spatial back to float in [0, 1])."""
     spatial = torch.as_tensor(observations["spatial"], device=device)
     spatial = spatial.float() / 255.0 if spatial.dtype == torch.uint8 else spatial.float()
-    return {"spatial": spatial, "pose": torch.as_tensor(observations["pose"], device=device).float(),
-            "pose_history": torch.as_tensor(observations["pose_history"], device=device).float()}
+    decoded = {key: torch.as_tensor(value, device=device).float() for key, value in observations.items()
+               if key != "spatial"}
+    return {"spatial": spatial, **decoded}
 
 
 @dataclass

@@ -1,0 +1,50 @@
+"""The shared actor-critic: shapes, input ablations and action masking."""
+
+import pytest
+import torch
+
+from colmar.env.observations import GLOBAL_CHANNELS, LOCAL_CHANNELS
+from colmar.policy import ColmarPolicy, PolicyConfig
+
+SMALL = dict(cnn_channels=(8, 16), hidden_size=32, gru_size=16, transformer_layers=1, transformer_heads=2)
+
+
+def observations(batch=6, size=32, history=8, masked=None):
+    obs = {"spatial": torch.rand(batch, 11, size, size), "pose": torch.rand(batch, 7) * 2 - 1,
+           "pose_history": torch.rand(batch, history, 7) * 2 - 1}
+    if masked is not None:
+        obs["action_mask"] = masked
+    return obs
+
+
+def test_one_batched_forward_for_any_number_of_agents():
+    model = ColmarPolicy(PolicyConfig(**SMALL), 32, 8, 10)
+    for batch in (1, 7):
+        logits, values = model(observations(batch))
+        assert logits.shape == (batch, 10) and values.shape == (batch,)
+    uint8 = observations(3)
+    uint8["spatial"] = (uint8["spatial"] * 255).round().to(torch.uint8)  # how rollouts store it
+    assert model(uint8)[0].shape == (3, 10)
+
+
+@pytest.mark.parametrize("inputs, ignored", [("local", GLOBAL_CHANNELS), ("global", LOCAL_CHANNELS)])
+def test_input_ablation_ignores_the_masked_channels(inputs, ignored):
+    torch.manual_seed(0)
+    model = ColmarPolicy(PolicyConfig(**SMALL, inputs=inputs), 32, 8, 10).eval()
+    obs = observations()
+    changed = {key: value.clone() for key, value in obs.items()}
+    changed["spatial"][:, list(ignored)] = torch.rand_like(changed["spatial"][:, list(ignored)])
+    torch.testing.assert_close(model(obs)[0], model(changed)[0])
+    kept = [c for c in range(11) if c not in ignored]
+    changed["spatial"][:, kept] = torch.rand_like(changed["spatial"][:, kept])
+    assert not torch.allclose(model(obs)[0], model(changed)[0])
+
+
+def test_action_masking_never_samples_a_masked_move():
+    mask = torch.ones(64, 10)
+    mask[:, :4] = 0
+    model = ColmarPolicy(PolicyConfig(**SMALL, action_masking=True), 32, 8, 10)
+    actions, logprobs, _ = model.act(observations(64, masked=mask), torch.Generator().manual_seed(0))
+    assert (actions >= 4).all() and torch.isfinite(logprobs).all()
+    with pytest.raises(ValueError, match="env.action_mask"):
+        model(observations(2))
