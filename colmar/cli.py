@@ -89,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("overrides", nargs="*", metavar="key.path=value")
     train.set_defaults(handler=_train)
 
+    config = commands.add_parser("config", help="every experiment-config key with its value and meaning")
+    config.add_argument("--config", default=None, help="show the values of this YAML file (default: the built-in defaults)")
+    config.add_argument("overrides", nargs="*", metavar="key.path=value")
+    config.set_defaults(handler=_config)
+
     plot = commands.add_parser("plot", help="training-dynamics figure of a run (PNG)")
     plot.add_argument("run_dir", help="a run directory with metrics.jsonl")
     plot.add_argument("--out", default=None, help="PNG path (default: RUN_DIR/figures/training_dynamics.png)")
@@ -224,6 +229,18 @@ def _train(args) -> int:
     from colmar.train.run import train_from_cli
 
     return train_from_cli(args)
+
+
+def _config(args) -> int:
+    from colmar.config import describe, load_config
+    from colmar.train.config import ExperimentConfig
+
+    values = load_config(ExperimentConfig, args.config, args.overrides)
+    rows = describe(ExperimentConfig, instance=values)
+    width = max(len(key) for key, _, _ in rows)
+    for key, value, help_text in rows:
+        print(f"{key.ljust(width)}  {value:<24} {help_text}")
+    return 0
 
 
 def _plot(args) -> int:

@@ -176,15 +176,15 @@ def save_config(config, path: str | Path) -> None:
     Path(path).write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
 
 
-def describe(cls, prefix: str = "") -> list[tuple[str, str, str]]:
-    """(key path, default, help) for every leaf key: what `colmar config --help`-style docs print."""
+def describe(cls, prefix: str = "", instance=None) -> list[tuple[str, str, str]]:
+    """(key path, value, help) for every leaf key of `instance` (default: the defaults): `colmar config`."""
     rows = []
-    defaults = cls()
+    instance = cls() if instance is None else instance
     for spec in dataclasses.fields(cls):
         path = f"{prefix}{spec.name}"
-        value = getattr(defaults, spec.name)
+        value = getattr(instance, spec.name)
         if dataclasses.is_dataclass(value):
-            rows.extend(describe(type(value), path + "."))
+            rows.extend(describe(type(value), path + ".", value))
         else:
             rows.append((path, repr(value), spec.metadata.get("help", "")))
     return rows

@@ -161,3 +161,13 @@ def test_training_with_action_masking(tmp_path):
     Trainer(ci_config("policy.action_masking=true", "env.action_mask=true", "train.iterations=1"),
             tmp_path / "run").run(show_progress=False)
     assert read_metrics(tmp_path / "run")[-1]["iteration"] == 1
+
+
+def test_every_config_key_is_documented_and_listed(capsys):
+    from colmar.config import describe
+
+    rows = describe(ExperimentConfig)
+    assert len(rows) > 60 and all(help_text for _, _, help_text in rows), [k for k, _, h in rows if not h]
+    assert main(["config", "--config", str(CI), "ppo.lr=0.002"]) == 0
+    listed = capsys.readouterr().out
+    assert "ppo.lr" in listed and "0.002" in listed and "env.sensor.width" in listed
