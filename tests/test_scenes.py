@@ -201,3 +201,14 @@ def test_shared_scenes_load_y_up_with_indoor_flight_volume(name):
     # indoors: every flight cell is below a ceiling (the backdrop behind windows is excluded)
     assert np.isfinite(scene.renderer.first_hit(centers, np.tile([0, 0, 1.0], (len(centers), 1)))).all()
     assert info["gt_samples"] == scene.params.gt_max_samples or info["gt_samples"] > 10_000
+
+
+def test_cli_scenes_generate_writes_the_seeded_scene(tmp_path, capsys):
+    out = tmp_path / "scene.ply"
+    assert main(["scenes", "generate", "--seed", "5", "--rooms", "2", "--out", str(out)]) == 0
+    assert "triangles" in capsys.readouterr().out
+    again = tmp_path / "again.ply"
+    assert main(["scenes", "generate", "--seed", "5", "--rooms", "2", "--out", str(again)]) == 0
+    assert out.read_bytes() == again.read_bytes()
+    assert main(["scenes", "info", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["triangles"] > 0
