@@ -113,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     rollout.add_argument("--save-episode", default=None, metavar="DIR",
                          help="write the episode's 128x96 RGB-D views, poses, TSDF points and metrics to DIR "
                               "(input of `colmar reconstruct`)")
+    rollout.add_argument("--figures", default=None, metavar="DIR",
+                         help="write map_progress.png (team map at steps 10/100/200) and trajectories.png to DIR")
     rollout.add_argument("overrides", nargs="*", metavar="key.path=value")
     rollout.set_defaults(handler=_rollout)
 
@@ -264,7 +266,7 @@ def _rollout(args) -> int:
     with Progress(transient=True) as progress:
         task = progress.add_task(f"{args.method} on {source.name}", total=config.budget)
         row = run_episode(args.method, [source], config, args.seed, lambda: progress.advance(task),
-                          save_episode=args.save_episode)
+                          save_episode=args.save_episode, figures=args.figures)
     if not args.json:
         width = max(map(len, row))
         for key, value in row.items():

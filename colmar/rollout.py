@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from colmar.baselines import make_policy
+from colmar.baselines import make_policy, method_label
 from colmar.env import EnvConfig, ReconstructionEnv
 from colmar.geometry import PinholeCamera, extrinsic_matrices
 from colmar.metrics import coverage_curve_auc
@@ -21,9 +21,9 @@ ROW_KEYS = ("method", "scene", "agents", "budget", "seed", "coverage", "coverage
 
 
 def run_episode(method: str, scenes, config: EnvConfig, seed: int, progress=None,
-                save_episode: str | Path | None = None) -> dict:
+                save_episode: str | Path | None = None, figures: str | Path | None = None) -> dict:
     """Run one episode with fixed start poses for (scene, seed); returns the evaluation row."""
-    return run_episode_with_curve(method, scenes, config, seed, progress, save_episode)[0]
+    return run_episode_with_curve(method, scenes, config, seed, progress, save_episode, figures)[0]
 
 
 class EpisodeRecorder:
@@ -35,12 +35,12 @@ class EpisodeRecorder:
         self.camera = PinholeCamera(width, height, env.config.sensor.hfov_deg, env.config.sensor.max_range)
         self.rgb, self.depth, self.poses, self.steps = [], [], [], []
 
-    def record(self) -> None:
-        depth, rgb = self.env.scene.renderer.render(self.camera, extrinsic_matrices(self.env.poses))
+    def record(self, env: ReconstructionEnv) -> None:
+        depth, rgb = env.scene.renderer.render(self.camera, extrinsic_matrices(env.poses))
         self.rgb.append(rgb)
         self.depth.append(depth)
-        self.poses.append(self.env.poses.copy())
-        self.steps.append(np.full(len(self.env.poses), len(self.steps)))
+        self.poses.append(env.poses.copy())
+        self.steps.append(np.full(len(env.poses), len(self.steps)))
 
     def save(self, folder: str | Path, row: dict, source) -> Path:
         folder = Path(folder)
@@ -58,20 +58,26 @@ class EpisodeRecorder:
 
 
 def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, progress=None,
-                           save_episode: str | Path | None = None) -> tuple[dict, list]:
+                           save_episode: str | Path | None = None,
+                           figures: str | Path | None = None) -> tuple[dict, list]:
     """`run_episode`, plus the episode's coverage curve (coverage % after each step, 4 decimals).
-    With `save_episode`, the episode's RGB-D views, poses and metrics are written to that folder."""
+    With `save_episode`, the episode's RGB-D views, poses and metrics are written to that folder;
+    with `figures`, its map-progress and trajectory figures."""
+    from colmar.eval.figures import EpisodeMaps, plot_episode_maps
+
     policy = make_policy(method)
     env = ReconstructionEnv(scenes, config)
     observations, _ = env.reset(seed=seed, options={"scene_index": 0})
     recorder = EpisodeRecorder(env) if save_episode else None
+    maps = EpisodeMaps() if figures else None
+    observers = [observer for observer in (recorder, maps) if observer]  # each records the start and every step
     policy.reset(env, seed)
-    if recorder:
-        recorder.record()
+    for observer in observers:
+        observer.record(env)
     while env.agents:
         observations, *_ = env.step(policy.act(env, observations))
-        if recorder:
-            recorder.record()
+        for observer in observers:
+            observer.record(env)
         if progress is not None:
             progress()
     metrics = env.episode_metrics()
@@ -83,5 +89,7 @@ def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, pr
     row = {key: (round(float(value), 4) if isinstance(value, float) else value) for key, value in row.items()}
     if recorder:
         recorder.save(save_episode, row, env.sources[0])
+    if maps:
+        plot_episode_maps(maps, env.scene.grid, figures, f"{method_label(method)} on {env.scene.name}")
     env.close()
     return row, curve

@@ -78,3 +78,29 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
 def test_reconstruct_rejects_a_folder_that_is_not_an_episode(tmp_path, capsys):
     assert main(["reconstruct", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "not a saved episode" in capsys.readouterr().err
+
+
+def test_rollout_figures_show_map_progress_and_trajectories(tmp_path):
+    from colmar.env import EnvConfig
+    from colmar.rollout import run_episode
+
+    out = tmp_path / "figures"
+    run_episode("frontier", "procedural:3:rooms=1", EnvConfig(num_agents=2, budget=12), 0, figures=out)
+    assert (out / "map_progress.png").stat().st_size > 10_000 and (out / "trajectories.png").is_file()
+
+
+def test_map_snapshots_are_taken_at_the_chosen_steps():
+    from colmar.env import EnvConfig, ReconstructionEnv
+    from colmar.eval.figures import EpisodeMaps
+
+    env = ReconstructionEnv("procedural:3:rooms=1", EnvConfig(num_agents=2, budget=12))
+    env.reset(seed=0)
+    maps = EpisodeMaps(steps=(3, 10))
+    maps.record(env)
+    while env.agents:
+        env.step({agent: 6 for agent in env.agents})
+        maps.record(env)
+    assert sorted(maps.snapshots) == [3, 10, 12]  # the last step is kept when the budget ends first
+    assert len(maps.positions) == 13 and maps.snapshots[12].shape == env.scene.grid.shape[:2]
+    # the map only learns: no column goes back to unknown
+    assert ((maps.snapshots[3] != 0) <= (maps.snapshots[12] != 0)).all()
