@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from colmar.env.collision import _segment_segment_distance, blocked_by_scene
+from colmar.env.collision import segment_segment_distance, blocked_by_scene
 from colmar.env.primitives import apply_primitives
 from colmar.geometry import extrinsic_matrices
 from colmar.mapping.occupancy import OCCUPIED, UNKNOWN
@@ -54,7 +54,7 @@ def candidate_validity(env, index: int, candidates: np.ndarray, committed: dict[
         other_start = env.poses[other, :3]
         other_end = committed.get(other, other_start)
         for a in np.flatnonzero(moving & valid):
-            if _segment_segment_distance(start, ends[a], other_start, other_end) < 2.0 * radius:
+            if segment_segment_distance(start, ends[a], other_start, other_end) < 2.0 * radius:
                 valid[a] = False
     return valid
 

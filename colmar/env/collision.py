@@ -29,11 +29,11 @@ def segment_distances(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     distances = np.full((n, n), np.inf)
     for i in range(n):
         for j in range(i + 1, n):
-            distances[i, j] = distances[j, i] = _segment_segment_distance(starts[i], ends[i], starts[j], ends[j])
+            distances[i, j] = distances[j, i] = segment_segment_distance(starts[i], ends[i], starts[j], ends[j])
     return distances
 
 
-def _segment_segment_distance(p0, p1, q0, q1) -> float:
+def segment_segment_distance(p0, p1, q0, q1) -> float:
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
     a, e, f = d1 @ d1, d2 @ d2, d2 @ r
     if a < 1e-12 and e < 1e-12:
