@@ -17,6 +17,7 @@ import ray
 from ray.exceptions import ActorDiedError, ActorUnavailableError, RayActorError
 
 from colmar.config import from_dict, to_dict
+from colmar.ray_session import connect
 from colmar.train.config import ExperimentConfig
 from colmar.train.rollouts import RolloutCollector
 from colmar.train.trainer import Collection
@@ -41,14 +42,7 @@ class RolloutWorker:
 
 def ensure_ray(address: str | None, num_cpus: float) -> None:
     """Connect to `address` (or the cluster a Ray job runs in), else start Ray locally on loopback."""
-    if ray.is_initialized():
-        return
-    if address or os.environ.get("RAY_ADDRESS"):  # `ray job submit` sets RAY_ADDRESS for the entrypoint
-        ray.init(address=address, namespace="colmar", log_to_driver=True)
-    else:
-        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # bind 127.0.0.1 only
-        ray.init(num_cpus=max(1, int(num_cpus + 0.999)), include_dashboard=False, namespace="colmar",
-                 log_to_driver=True)
+    connect(address, num_cpus)
 
 
 class RayWorkerPool:

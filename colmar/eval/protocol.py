@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import re
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -110,14 +109,10 @@ def _run_on_ray(episodes: list[Episode], base: EnvConfig, workers: int, done: Ca
     """Episodes as Ray tasks (thin adapter; the only Ray code of colmar.eval); results in episode order."""
     import ray
 
-    started = False
-    if not ray.is_initialized():
-        if os.environ.get("RAY_ADDRESS"):
-            ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
-        else:
-            os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # bind 127.0.0.1 only
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        started = True
+    from colmar.ray_session import connect
+
+    was_running = ray.is_initialized()
+    connect(None, workers, log_to_driver=False)
     try:
         task = ray.remote(num_cpus=1, max_retries=2)(_ray_task)
         base_ref = ray.put(base)
@@ -133,7 +128,7 @@ def _run_on_ray(episodes: list[Episode], base: EnvConfig, workers: int, done: Ca
                 done(index)
         return results
     finally:
-        if started:
+        if not was_running:
             ray.shutdown()
 
 

@@ -1,0 +1,27 @@
+"""Connect to Ray the one way every COLMAR command does.
+
+- `address` given (or `RAY_ADDRESS` set, as inside `ray job submit`): join that cluster.
+- Otherwise start a private Ray for this process, bound to 127.0.0.1, with `num_cpus`.
+Every session uses the `colmar` namespace, where the named evaluation service lives.
+"""
+
+from __future__ import annotations
+
+import os
+
+NAMESPACE = "colmar"
+
+
+def connect(address: str | None = None, num_cpus: float = 1, log_to_driver: bool = True) -> bool:
+    """Initialise Ray unless it already is; True when this call started a private local Ray."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    if address or os.environ.get("RAY_ADDRESS"):
+        ray.init(address=address, namespace=NAMESPACE, log_to_driver=log_to_driver)
+        return False
+    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # bind 127.0.0.1 only
+    ray.init(num_cpus=max(1, int(num_cpus + 0.999)), include_dashboard=False, namespace=NAMESPACE,
+             log_to_driver=log_to_driver)
+    return True
