@@ -44,6 +44,17 @@ def _add_scene_flags(parser: argparse.ArgumentParser, positional: bool = False) 
     parser.add_argument("--scale", type=float, default=None, help="scale a mesh file to metres")
 
 
+def _add_protocol_flags(parser: argparse.ArgumentParser) -> None:
+    """The evaluation protocol's flags, shared by `colmar evaluate` and `colmar service submit`."""
+    parser.add_argument("--methods", default="random,greedy,frontier",
+                        help="comma list of random, greedy, frontier, oracle (reference, GT access), "
+                             "ckpt:PATH[@label] (default: random,greedy,frontier)")
+    parser.add_argument("--scenes", default="procedural-eval:4", help="scene spec (default: procedural-eval:4)")
+    parser.add_argument("--agents", default="2", help="comma list of team sizes N (default 2)")
+    parser.add_argument("--budget", default="100", help="comma list of budgets T, steps per agent (default 100)")
+    parser.add_argument("--seeds", default="3", help="a count K (seeds 0..K-1) or a comma list (default 3)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="colmar", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -126,13 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
                "env overrides: key.path=value on the env config, e.g. sensor.width=32\n"
                "example:\n  colmar evaluate --methods random,greedy,frontier --scenes procedural-eval:4 "
                "--agents 1,2,4 --budget 100 --seeds 3 --out eval")
-    evaluate.add_argument("--methods", default="random,greedy,frontier",
-                          help="comma list of random, greedy, frontier, oracle (reference, GT access), "
-                               "ckpt:PATH[@label] (default: random,greedy,frontier)")
-    evaluate.add_argument("--scenes", default="procedural-eval:4", help="scene spec (default: procedural-eval:4)")
-    evaluate.add_argument("--agents", default="2", help="comma list of team sizes N (default 2)")
-    evaluate.add_argument("--budget", default="100", help="comma list of budgets T, steps per agent (default 100)")
-    evaluate.add_argument("--seeds", default="3", help="a count K (seeds 0..K-1) or a comma list (default 3)")
+    _add_protocol_flags(evaluate)
     evaluate.add_argument("--out", required=True, help="output folder")
     evaluate.add_argument("--workers", type=int, default=0,
                           help="0 runs in this process; K > 0 runs episodes as Ray tasks on K CPUs "
@@ -179,6 +184,53 @@ def build_parser() -> argparse.ArgumentParser:
     reconstruct.add_argument("--iterations", type=int, default=3000, help="optimisation steps (default 3000)")
     reconstruct.add_argument("--json", action="store_true", help="last line: the metrics as one JSON object")
     reconstruct.set_defaults(handler=_reconstruct)
+
+    service = commands.add_parser(
+        "service", help="the asynchronous evaluation service (a detached Ray actor with a job store)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="The service lives on a running Ray cluster: `ray start --head --dashboard-host=127.0.0.1` here,\n"
+               "`ray up deploy/aws.yaml` elsewhere. Jobs survive a restart of the service: queued and interrupted\n"
+               "jobs run again, finished ones are kept, a failed job keeps its traceback.\n"
+               "example:\n  ray start --head --dashboard-host=127.0.0.1\n  colmar service start --dir eval-service\n"
+               "  colmar service submit --methods random,frontier --scenes procedural-eval:2 --seeds 2 --reconstruct\n"
+               "  colmar service status\n  colmar service show JOB_ID")
+    service_commands = service.add_subparsers(dest="service_command", metavar="ACTION", required=True)
+    start = service_commands.add_parser("start", help="start the service (or confirm the running one)")
+    start.add_argument("--dir", default="eval-service",
+                       help="the service's folder: jobs.sqlite and one folder of outputs per job (default: eval-service)")
+    start.add_argument("--cpus", type=float, default=0.0,
+                       help="CPUs the service's actor reserves (default 0: it never waits behind rollout workers)")
+    start.add_argument("--wandb-mode", default="auto", choices=("auto", "online", "offline", "disabled"),
+                       help="W&B mode of the jobs' runs (job type eval; default auto: online with an API key)")
+    start.add_argument("--project", default="colmar", help="W&B project (default colmar)")
+    start.set_defaults(handler=_service, action="start")
+    stop = service_commands.add_parser("stop", help="stop the service; its jobs stay in the store")
+    stop.set_defaults(handler=_service, action="stop")
+    submit = service_commands.add_parser(
+        "submit", help="queue an evaluation job (the flags of `colmar evaluate`); prints its id",
+        epilog="env overrides: key.path=value on the env config, e.g. sensor.width=32")
+    _add_protocol_flags(submit)
+    submit.add_argument("--workers", type=int, default=0,
+                        help="0 runs the job's episodes in the service's process; K > 0 as Ray tasks on K CPUs")
+    submit.add_argument("--reconstruct", action="store_true",
+                        help="also fit 3DGS to one episode per method and score it on held-out test views")
+    submit.add_argument("--splat-iterations", type=int, default=300, help="3DGS fit steps (default 300)")
+    submit.add_argument("--id", default=None, help="job id (default: derived from the spec; same spec, same job)")
+    submit.add_argument("--wait", action="store_true", help="wait for the job and print its result")
+    submit.add_argument("--timeout", type=float, default=3600.0, help="seconds --wait waits (default 3600)")
+    submit.add_argument("overrides", nargs="*", metavar="key.path=value")
+    submit.set_defaults(handler=_service, action="submit")
+    status = service_commands.add_parser("status", help="one line per job (or for job ID)")
+    status.add_argument("id", nargs="?", default=None)
+    status.add_argument("--json", action="store_true")
+    status.set_defaults(handler=_service, action="status")
+    show = service_commands.add_parser("show", help="a job's spec and result tables, or its traceback")
+    show.add_argument("id")
+    show.add_argument("--json", action="store_true")
+    show.set_defaults(handler=_service, action="show")
+    for action_parser in (start, stop, submit, status, show):
+        action_parser.add_argument("--address", default=None,
+                                   help="Ray cluster address (default: RAY_ADDRESS, else the local `ray start` cluster)")
 
     demo = commands.add_parser("demo", help="the main job at demo size; prints where its results are")
     demo.add_argument("--out", default="demo-output", help="output folder (default: demo-output)")
@@ -329,6 +381,12 @@ def _bench_splat(args) -> int:
     from colmar.bench.splat import run_splat_benchmark
 
     return run_splat_benchmark(args)
+
+
+def _service(args) -> int:
+    from services import commands as service_commands
+
+    return getattr(service_commands, args.action)(args)
 
 
 def _demo(args) -> int:

@@ -1,0 +1,140 @@
+"""`colmar service start|stop|submit|status|show`: the evaluation service from the command line.
+
+Every command joins a running Ray cluster: `--address`, else RAY_ADDRESS, else the
+local one `ray start --head` made. The service must outlive the command, so the
+commands never start a private Ray.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+from colmar.errors import ColmarError
+
+NO_CLUSTER_HINT = ("start one with `ray start --head --dashboard-host=127.0.0.1` (the service lives as long as the "
+                   "cluster), or pass --address")
+
+
+def connect_cluster(address: str | None) -> None:
+    import ray
+
+    from colmar.ray_session import NAMESPACE
+
+    if ray.is_initialized():
+        return
+    address = address or os.environ.get("RAY_ADDRESS") or "auto"
+    os.environ.setdefault("RAY_AUTH_MODE", "token")  # Ray 2.60 clusters use token auth; clients read ~/.ray
+    try:
+        ray.init(address=address, namespace=NAMESPACE, log_to_driver=False)
+    except ConnectionError as error:
+        raise ColmarError(f"no Ray cluster at {address!r} ({error}); {NO_CLUSTER_HINT}") from None
+
+
+def _age(timestamp: float | None) -> str:
+    if timestamp is None:
+        return "-"
+    return time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(timestamp))
+
+
+def _duration(entry: dict) -> str:
+    if entry["started"] is None:
+        return "-"
+    end = entry["finished"] if entry["state"] in ("done", "failed") else time.time()
+    return f"{end - entry['started']:.0f} s"
+
+
+def status_rows(entries: list[dict]) -> list[list[str]]:
+    rows = [["id", "state", "attempts", "methods", "scenes", "N", "T", "seeds", "3DGS", "submitted", "ran"]]
+    for entry in entries:
+        spec = entry["spec"]
+        rows.append([entry["id"], entry["state"], str(entry["attempts"]), ",".join(spec["methods"])[:60],
+                     spec["scenes"][-40:], ",".join(map(str, spec["agents"])), ",".join(map(str, spec["budgets"])),
+                     str(len(spec["seeds"])), "yes" if spec["reconstruct"] else "no", _age(entry["submitted"]),
+                     _duration(entry)])
+    return rows
+
+
+def print_table(rows: list[list[str]]) -> None:
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    for row in rows:
+        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
+
+
+def describe_job(entry: dict) -> str:
+    """What `colmar service show` prints: the spec, then the tables and 3DGS figures or the traceback."""
+    lines = [f"job {entry['id']}: {entry['state']} (attempts {entry['attempts']}, submitted "
+             f"{_age(entry['submitted'])}, ran {_duration(entry)})", "spec: " + json.dumps(
+                 {k: v for k, v in entry["spec"].items() if k != "env"})]
+    if entry["state"] == "failed":
+        lines += ["", "traceback of the failure:", entry["error"].rstrip()]
+    if entry["result"]:
+        result = entry["result"]
+        lines += ["", f"files: {result['out']}", "", result["tables"].rstrip()]
+        for method, metrics in result["reconstructions"].items():
+            lines.append(f"3DGS of {method}: " + ", ".join(f"{key} {metrics[key]}" for key in (
+                "psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm", "gaussians", "seconds")))
+    return "\n".join(lines)
+
+
+def start(args) -> int:
+    from services.evaluation import start_service
+
+    connect_cluster(args.address)
+    info = start_service(args.dir, {"wandb_mode": args.wandb_mode, "project": args.project}, cpus=args.cpus)
+    print(f"evaluation service running: store {info['folder']}/jobs.sqlite, pid {info['pid']}"
+          + (f"; re-queued interrupted jobs {', '.join(info['requeued'])}" if info["requeued"] else ""))
+    return 0
+
+
+def stop(args) -> int:
+    from services.evaluation import stop_service
+
+    connect_cluster(args.address)
+    print("evaluation service stopped; queued jobs stay in its store and run when it starts again"
+          if stop_service() else "no evaluation service was running")
+    return 0
+
+
+def submit(args) -> int:
+    from colmar.config import load_config, to_dict
+    from colmar.env import EnvConfig
+    from services.evaluation import job, submit as submit_job, wait_for
+    from services.jobs import make_spec
+
+    env = to_dict(load_config(EnvConfig, None, list(args.overrides)))
+    spec = make_spec(args.methods, args.scenes, args.agents, args.budget, args.seeds, env, args.reconstruct,
+                     args.splat_iterations, args.workers)
+    connect_cluster(args.address)
+    answer = submit_job(spec, args.id)
+    print(f"{answer['id']}: {'queued' if answer['new'] else 'already submitted (same id and spec)'}")
+    if not args.wait:
+        return 0
+    final = wait_for([answer["id"]], timeout_s=args.timeout)[0]
+    print(describe_job(job(final["id"])))
+    return 0 if final["state"] == "done" else 1
+
+
+def status(args) -> int:
+    from services.evaluation import job, jobs
+
+    connect_cluster(args.address)
+    entries = [job(args.id)] if args.id else jobs()
+    if args.json:
+        print(json.dumps([{k: e[k] for k in ("id", "state", "attempts", "submitted", "started", "finished")}
+                          for e in entries]))
+    elif entries:
+        print_table(status_rows(entries))
+    else:
+        print("no jobs yet; submit one with `colmar service submit`")
+    return 0
+
+
+def show(args) -> int:
+    from services.evaluation import job
+
+    connect_cluster(args.address)
+    entry = job(args.id)
+    print(json.dumps(entry) if args.json else describe_job(entry))
+    return 0

@@ -1,0 +1,92 @@
+"""What the service does with one job, in one function (`run_job`), in the service's process.
+
+1. the evaluation protocol over the job's methods x scenes x N x T x seeds (`colmar.eval`);
+2. with `reconstruct`, one episode per method (first scene, N, T and seed) saved with its
+   128x96 RGB-D views, TSDF mesh and map figures, a 3DGS fit to it, scored on the
+   scene's held-out test views;
+3. everything logged to W&B as a run of job type "eval", and to files:
+
+    JOB_DIR/eval/                results.jsonl, summary.csv, tables.md, figures/ (as `colmar evaluate`)
+    JOB_DIR/episodes/<method>/   views.npz, tsdf_points.npz, tsdf_mesh.ply, map_progress.png, trajectories.png
+    JOB_DIR/splats/<method>/     gaussians.ply, test_views.png, metrics.json
+    JOB_DIR/wandb/               the W&B run files
+    JOB_DIR/result.json          what `colmar service show` prints
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from pathlib import Path
+
+from services.jobs import JobSpec
+
+PHOTOMETRIC = ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm")
+
+
+def method_folder(method: str) -> str:
+    from colmar.baselines import method_label
+
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", method_label(method) if method.startswith("ckpt:") else method)
+
+
+def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) -> dict:
+    from colmar.rollout import run_episode
+    from colmar.scenes.spec import parse_scene_specs
+    from colmar.splat.reconstruct import reconstruct_episode
+
+    source = parse_scene_specs(spec.scenes)[0]
+    name = method_folder(method)
+    episode, splat = job_dir / "episodes" / name, job_dir / "splats" / name
+    run_episode(method, [source], env_config, spec.seeds[0], save_episode=episode, figures=episode)
+    return reconstruct_episode(episode, splat, iterations=spec.splat_iterations)
+
+
+def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict[str, float]:
+    """Flat W&B keys: `<label>/N2_T100/coverage_mean`, `<label>/psnr`, ..."""
+    from colmar.baselines import method_label
+    from colmar.eval.protocol import METRICS
+
+    flat = {}
+    for entry in summary:
+        prefix = f"{entry['label']}/N{entry['agents']}_T{entry['budget']}"
+        for metric in METRICS:
+            flat[f"{prefix}/{metric}_mean"] = entry[f"{metric}_mean"]
+            flat[f"{prefix}/{metric}_se"] = entry[f"{metric}_se"]
+    for method, metrics in reconstructions.items():
+        for key in (*PHOTOMETRIC, "gaussians", "seconds"):
+            flat[f"{method_label(method)}/3dgs/{key}"] = metrics[key]
+    return flat
+
+
+def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> dict:
+    """Run `spec`, write its files under `job_dir` and its W&B run; return the result `show` prints."""
+    from colmar.config import from_dict
+    from colmar.env import EnvConfig
+    from colmar.eval import run_evaluation
+    from colmar.train.config import TrackingConfig
+    from colmar.train.tracking import Tracker
+
+    started = time.perf_counter()
+    job_dir = Path(job_dir)
+    job_dir.mkdir(parents=True, exist_ok=True)
+    env_config = from_dict(EnvConfig, spec.env)
+    evaluation = run_evaluation(spec.methods, spec.scenes, spec.agents, spec.budgets, spec.seeds, job_dir / "eval",
+                                workers=spec.workers, config=env_config, show_progress=False)
+    reconstructions = {}
+    if spec.reconstruct:
+        for method in spec.methods:
+            reconstructions[method] = reconstruct_method(spec, method, env_config, job_dir)
+    result = {"job": job_id, "out": str(job_dir.resolve()), "summary": evaluation["summary"],
+              "reconstructions": reconstructions, "tables": (job_dir / "eval" / "tables.md").read_text(),
+              "seconds": round(time.perf_counter() - started, 1)}
+    tracker = Tracker(from_dict(TrackingConfig, {**tracking, "upload_checkpoints": False}), job_dir,
+                      run_id=f"eval-{job_id}", resolved_config={"job": job_id, **json.loads(spec.to_json())},
+                      job_type="eval")
+    try:
+        tracker.log(wandb_metrics(evaluation["summary"], reconstructions), step=int(spec.origin.get("iteration", 0)))
+    finally:
+        tracker.finish()
+    (job_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result

@@ -1,0 +1,129 @@
+"""The evaluation service on real Ray: a detached named actor, a SQLite store, failures and restarts."""
+
+import json
+import os
+import time
+
+import pytest
+import ray
+
+from colmar.config import to_dict
+from colmar.env import EnvConfig
+from colmar.errors import ColmarError
+from services import evaluation as service
+from services.jobs import JobSpec, JobStore, make_spec
+from tests.wandb_records import history_rows, read_records
+
+TINY_ENV = to_dict(EnvConfig(num_agents=1, budget=12))
+
+
+def tiny_spec(scenes="procedural-eval:1", **changes) -> JobSpec:
+    fields = dict(methods="random", scenes=scenes, agents="1", budgets="12", seeds="1", env=TINY_ENV)
+    fields.update(changes)
+    return make_spec(**fields)
+
+
+@pytest.fixture
+def local_cluster():
+    ray.init(num_cpus=2, include_dashboard=False, namespace="colmar", log_to_driver=False)
+    yield
+    service.stop_service()
+    ray.shutdown()
+
+
+def wait_state(job_id, states, timeout_s=300):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        entry = service.job(job_id)
+        if entry["state"] in states:
+            return entry
+        time.sleep(0.2)
+    raise AssertionError(f"{job_id} never reached {states}: {service.job(job_id)}")
+
+
+def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path):
+    broken = tmp_path / "broken.ply"
+    broken.write_bytes(b"ply\nformat binary_little_endian 1.0\nthis is not a mesh")
+    folder = tmp_path / "service"
+    service.start_service(folder, {"wandb_mode": "offline"})
+    slow = service.submit(tiny_spec(reconstruct=True, splat_iterations=30), "slow")["id"]
+    failing = service.submit(tiny_spec(scenes=str(broken)), "failing")["id"]
+    plain = service.submit(tiny_spec(methods="random,greedy"))["id"]
+    assert plain.startswith("job-")
+
+    wait_state(slow, ("running",))
+    first_pid = service.call("info")["pid"]
+    ray.kill(service.service_handle(), no_restart=False)  # the process dies mid-job; Ray restarts the actor
+    finished = service.wait_for([slow, failing, plain], timeout_s=600)
+
+    info = service.call("info")
+    assert info["pid"] != first_pid and info["requeued"] == [slow]
+    by_id = {entry["id"]: entry for entry in finished}
+    assert [by_id[i]["state"] for i in (slow, failing, plain)] == ["done", "failed", "done"]
+    assert by_id[slow]["attempts"] == 2 and by_id[plain]["attempts"] == 1
+    assert "broken.ply" in by_id[failing]["error"] and "Traceback" in by_id[failing]["error"]
+    assert by_id[failing]["result"] is None
+
+    result = by_id[slow]["result"]
+    job_dir = folder / "jobs" / slow
+    assert result["out"] == str(job_dir)
+    rows = [json.loads(line) for line in (job_dir / "eval" / "results.jsonl").read_text().splitlines()]
+    assert [(r["method"], r["agents"], r["budget"], r["seed"]) for r in rows] == [("random", 1, 12, 0)]
+    splat = result["reconstructions"]["random"]
+    assert splat["psnr"] > 5 and splat["gaussians"] > 0
+    for name in ("episodes/random/views.npz", "episodes/random/tsdf_mesh.ply", "episodes/random/map_progress.png",
+                 "splats/random/gaussians.ply", "splats/random/test_views.png", "result.json"):
+        assert (job_dir / name).is_file(), name
+    assert [s["method"] for s in by_id[plain]["result"]["summary"]] == ["random", "greedy"]
+
+    # W&B: one offline run of job type "eval" per finished job, with the table's figures.
+    run_file, = sorted((job_dir / "wandb").glob("offline-run-*/run-*.wandb"))
+    records = read_records(run_file)
+    run = next(r.run for r in records if r.WhichOneof("record_type") == "run")
+    assert run.job_type == "eval" and run.run_id == f"eval-{slow}"
+    history = history_rows(records)
+    assert history[-1]["random/N1_T12/coverage_mean"] == pytest.approx(rows[0]["coverage"])
+    assert history[-1]["random/3dgs/psnr"] == pytest.approx(splat["psnr"])
+
+    # Idempotent: the same spec again is the same job, and a new service on the folder reruns nothing.
+    again = service.submit(tiny_spec(methods="random,greedy"))
+    assert again == {"id": plain, "new": False}
+    with pytest.raises(ColmarError, match="different spec"):
+        service.submit(tiny_spec(budgets="13"), "slow")
+    assert service.stop_service()
+    assert service.start_service(folder)["requeued"] == []
+    assert [(e["id"], e["state"], e["attempts"]) for e in service.jobs()] == [
+        (slow, "done", 2), (failing, "failed", 1), (plain, "done", 1)]
+
+
+def test_bad_submissions_name_the_value(tmp_path):
+    with pytest.raises(ColmarError, match="unknown method 'frontir'"):
+        tiny_spec(methods="frontir")
+    with pytest.raises(ColmarError, match="not-a-checkpoint"):
+        tiny_spec(methods=f"ckpt:{tmp_path / 'not-a-checkpoint.pt'}")
+    with pytest.raises(ColmarError, match="--splat-iterations"):
+        tiny_spec(splat_iterations=0)
+    from services.jobs import check_job_id
+    with pytest.raises(ColmarError, match="job id"):
+        check_job_id("../escape")
+
+
+def test_no_service_is_a_clear_error(local_cluster):
+    with pytest.raises(ColmarError, match="colmar service start"):
+        service.jobs()
+
+
+def test_store_requeues_interrupted_jobs_in_order_and_reports_corruption(tmp_path):
+    store = JobStore(tmp_path / "jobs.sqlite")
+    for name in ("a", "b", "c"):
+        assert store.add(name, tiny_spec())
+    assert not store.add("a", tiny_spec())
+    assert store.claim_next()[0] == "a" and store.claim_next()[0] == "b"
+    store.finish("b", error="boom")
+    assert JobStore(tmp_path / "jobs.sqlite").requeue_interrupted() == ["a"]
+    assert [store.claim_next()[0] for _ in range(2)] == ["a", "c"] and store.claim_next() is None
+    assert store.get("a")["attempts"] == 2
+    corrupt = tmp_path / "corrupt.sqlite"
+    corrupt.write_bytes(os.urandom(4096))
+    with pytest.raises(ColmarError, match="corrupt.sqlite"):
+        JobStore(corrupt)
