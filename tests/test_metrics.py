@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from colmar.geometry import PinholeCamera, Pose, backproject, camera_center, extrinsic_matrices, extrinsic_matrix
+from colmar.metrics import reconstruction
 from colmar.metrics import (
     CoverageTracker,
     accuracy_percent,
@@ -198,6 +199,23 @@ def test_coverage_never_decreases(room_with_block):
     tracker.reset()
     assert tracker.num_seen == 0 and tracker.coverage() == 0.0
     assert tracker.update(depths, CAMERA, extrinsics) == previous_seen.sum()  # order does not matter
+
+
+def test_frustum_culling_sees_what_projecting_every_sample_sees(room_with_block, monkeypatch):
+    poses = observable_poses(room_with_block, 60, seed=5)
+    extrinsics = extrinsic_matrices(poses)
+    depths, _ = room_with_block.renderer.render(CAMERA, extrinsics, with_color=False)
+    depths[7] = 0.0  # a view without any valid pixel
+    culled = CoverageTracker(room_with_block.gt_points)
+    monkeypatch.setattr(reconstruction, "BUCKET_SIZE", np.inf)  # one bucket: every sample is projected
+    everything = CoverageTracker(room_with_block.gt_points)
+    assert everything._num_buckets == 1 and culled._num_buckets > 100
+    for start in range(0, len(poses), 2):
+        batch = slice(start, start + 2)
+        assert culled.update(depths[batch], CAMERA, extrinsics[batch]) == \
+            everything.update(depths[batch], CAMERA, extrinsics[batch])
+        np.testing.assert_array_equal(culled.seen, everything.seen)
+    assert culled.coverage() > 50.0
 
 
 def test_observable_set_is_reached_from_its_own_poses(room_with_block):

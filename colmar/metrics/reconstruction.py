@@ -24,7 +24,10 @@ from scipy.spatial import cKDTree
 from colmar.geometry import MAX_PITCH_RAD, PinholeCamera, extrinsic_matrices
 
 DEFAULT_TAU = 0.05  # metres, tau_cov and the accuracy threshold
-_CAMERA_CHUNK = 8  # cameras projected together in CoverageTracker.update (bounds temporaries)
+# Side (m) of the cubes CoverageTracker culls against each view's frustum: at 0.5 m a room
+# has a few hundred, cheap to test, each small enough to cull tightly.
+BUCKET_SIZE = 0.5
+CULL_SLACK = 1e-3  # metres added to every culling bound, far above float32 rounding of the samples
 _RENDER_BATCH = 32  # poses rendered together in observable_mask
 
 
@@ -40,6 +43,9 @@ class CoverageTracker:
 
     Each update tests only the samples not yet seen: the tracker keeps a float32
     working copy of the unseen samples and compacts it once a tenth of it is stale.
+    The working copy is sorted into BUCKET_SIZE cubes, and a view projects only the
+    samples of the cubes whose bounding sphere can meet its frustum up to its farthest
+    depth (+ tau): on living-room at 64x64 an update costs 0.3 ms per view instead of 4.
     """
 
     def __init__(self, gt_points, tau: float = DEFAULT_TAU, observable=None):
@@ -56,16 +62,31 @@ class CoverageTracker:
                 raise ValueError(
                     f"observable must be a bool mask of shape ({count},), got {observable.dtype} {observable.shape}")
             self.observable = observable.copy()
-        self._all_points_h = np.ones((4, count), dtype=np.float32)  # homogeneous (4, M)
-        self._all_points_h[:3] = self.gt_points.T
+        _, bucket = np.unique(np.floor(self.gt_points / BUCKET_SIZE), axis=0, return_inverse=True)
+        self._order = np.argsort(bucket.reshape(-1), kind="stable")  # gt indices, bucket by bucket
+        self._all_buckets = bucket.reshape(-1)[self._order]
+        self._num_buckets = int(self._all_buckets[-1]) + 1 if count else 0
+        sorted_points = self.gt_points[self._order]
+        firsts = np.searchsorted(self._all_buckets, np.arange(self._num_buckets))
+        lo = np.minimum.reduceat(sorted_points, firsts) if count else np.zeros((0, 3))
+        hi = np.maximum.reduceat(sorted_points, firsts) if count else np.zeros((0, 3))
+        self._bucket_centres = 0.5 * (lo + hi)
+        self._bucket_radii = 0.5 * np.linalg.norm(hi - lo, axis=1)
+        self._all_points_h = np.ones((4, count), dtype=np.float32)  # homogeneous (4, M), bucket by bucket
+        self._all_points_h[:3] = sorted_points.T
         self.reset()
 
     def reset(self) -> None:
         """Forget everything seen (start of an episode)."""
         self.seen = np.zeros(len(self.gt_points), dtype=bool)
-        self._work_points = self._all_points_h  # (4, K) homogeneous candidates, float32
-        self._work_index = np.arange(len(self.gt_points))  # their indices into gt_points
-        self._work_seen = np.zeros(len(self.gt_points), dtype=bool)  # candidates seen since the last compaction
+        self._set_working_set(self._all_points_h, self._order, self._all_buckets)
+
+    def _set_working_set(self, points_h: np.ndarray, index: np.ndarray, buckets: np.ndarray) -> None:
+        self._work_points = points_h  # (4, K) homogeneous candidates, float32, bucket by bucket
+        self._work_index = index  # their indices into gt_points
+        self._work_buckets = buckets  # their (non-decreasing) buckets
+        self._bucket_offsets = np.searchsorted(buckets, np.arange(self._num_buckets + 1))
+        self._work_seen = np.zeros(index.size, dtype=bool)  # candidates seen since the last compaction
         self._stale = 0
 
     @property
@@ -92,9 +113,8 @@ class CoverageTracker:
         if len(depths) == 0 or self._work_index.size == 0:
             return 0
         hit = np.zeros(self._work_index.size, dtype=bool)
-        for start in range(0, len(depths), _CAMERA_CHUNK):
-            self._mark_visible(hit, depths[start:start + _CAMERA_CHUNK], camera,
-                               extrinsics[start:start + _CAMERA_CHUNK])
+        for depth, extrinsic in zip(depths, extrinsics):
+            self._mark_visible(hit, depth, camera, extrinsic)
         hit &= ~self._work_seen
         new = np.flatnonzero(hit)
         if new.size == 0:
@@ -103,49 +123,57 @@ class CoverageTracker:
         self.seen[self._work_index[new]] = True
         self._stale += new.size
         if self._stale * 10 >= self._work_index.size:  # compact once a tenth of the candidates is seen
-            keep = np.flatnonzero(~self._work_seen)
-            self._work_points = self._work_points.take(keep, axis=1)  # ~10x faster than [:, bool_mask]
-            self._work_index = self._work_index.take(keep)
-            self._work_seen = np.zeros(self._work_index.size, dtype=bool)
-            self._stale = 0
+            keep = np.flatnonzero(~self._work_seen)  # take() keeps the bucket order
+            self._set_working_set(self._work_points.take(keep, axis=1),  # ~10x faster than [:, bool_mask]
+                                  self._work_index.take(keep), self._work_buckets.take(keep))
         return int(new.size)
 
-    def _mark_visible(self, hit: np.ndarray, depths: np.ndarray, camera: PinholeCamera, extrinsics: np.ndarray):
-        """Set hit[k] for every working-set sample that some view of this chunk sees."""
-        n, height, width = depths.shape
+    def _candidates(self, matrix: np.ndarray, far: float) -> np.ndarray:
+        """Working-set positions in the buckets whose bounding sphere may hold a sample with
+        |x'| < z, |y'| < z and z <= far under the (3, 4) projection `matrix` (see _mark_visible)."""
+        x, y, z = matrix[:, :3] @ self._bucket_centres.T + matrix[:, 3:]
+        # A sphere of radius r moves each projected coordinate by at most r times its row norm.
+        reach_x, reach_y, reach_z = np.linalg.norm(matrix[:, :3], axis=1)[:, None] * self._bucket_radii + CULL_SLACK
+        keep = (np.abs(x) < z + reach_x + reach_z) & (np.abs(y) < z + reach_y + reach_z)
+        keep &= (z > -reach_z) & (z < far + reach_z)
+        starts = self._bucket_offsets[:-1][keep]
+        counts = self._bucket_offsets[1:][keep] - starts
+        # Concatenated aranges of the kept buckets' [start, start + count) ranges.
+        return np.arange(int(counts.sum())) + np.repeat(starts - (np.cumsum(counts) - counts), counts)
+
+    def _mark_visible(self, hit: np.ndarray, depth: np.ndarray, camera: PinholeCamera, extrinsic: np.ndarray):
+        """Set hit[k] for every working-set sample that this view sees."""
+        height, width = depth.shape
+        far = float(np.max(depth, where=np.isfinite(depth), initial=0.0))
+        if far <= 0.0:
+            return  # no valid pixel
         half_w, half_h = 0.5 * width, 0.5 * height
         k = camera.intrinsic
         # Project to (x', y', z) with x' = (u - W/2) z / (W/2), y' = (v - H/2) z / (H/2): the image is |x'|, |y'| < z.
         normalise = np.array([[k[0, 0] / half_w, 0.0, (k[0, 2] - half_w) / half_w],
                               [0.0, k[1, 1] / half_h, (k[1, 2] - half_h) / half_h],
                               [0.0, 0.0, 1.0]])
-        matrix = np.einsum("ij,njk->nik", normalise, extrinsics[:, :3, :])  # (n, 3, 4)
-        projected = matrix.reshape(3 * n, 4).astype(np.float32) @ self._work_points  # rows x'0 y'0 z0 x'1 ...
-        flat_depths = depths.reshape(n, -1)
-        magnitude = np.empty(projected.shape[1], dtype=np.float32)
-        inside = np.empty(projected.shape[1], dtype=bool)
-        in_y = np.empty(projected.shape[1], dtype=bool)
-        for view in range(n):
-            x, y, z = projected[3 * view], projected[3 * view + 1], projected[3 * view + 2]
-            np.less(np.abs(x, out=magnitude), z, out=inside)  # z > 0 follows from the strict test
-            inside &= np.less(np.abs(y, out=magnitude), z, out=in_y)
-            position = np.flatnonzero(inside)
-            if position.size == 0:
-                continue
-            zs = z.take(position)
-            inverse = np.reciprocal(zs)
-            # (x'/z + 1) W/2 lies in (0, W): truncation is floor; min() guards rounding onto W.
-            u = ((x.take(position) * inverse + 1.0) * half_w).astype(np.intp)
-            v = ((y.take(position) * inverse + 1.0) * half_h).astype(np.intp)
-            np.minimum(u, width - 1, out=u)
-            np.minimum(v, height - 1, out=v)
-            v *= width
-            v += u
-            measured = flat_depths[view].take(v)
-            seen = np.abs(zs - measured) <= self.tau
-            seen &= measured > 0
-            inside[position] = seen  # inside now marks this view's hits
-            hit |= inside
+        matrix = normalise @ extrinsic[:3, :]  # (3, 4)
+        candidates = self._candidates(matrix, far + self.tau)
+        x, y, z = matrix.astype(np.float32) @ self._work_points.take(candidates, axis=1)
+        inside = np.abs(x) < z  # z > 0 follows from the strict test
+        inside &= np.abs(y) < z
+        position = np.flatnonzero(inside)
+        if position.size == 0:
+            return
+        zs = z.take(position)
+        inverse = np.reciprocal(zs)
+        # (x'/z + 1) W/2 lies in (0, W): truncation is floor; min() guards rounding onto W.
+        u = ((x.take(position) * inverse + 1.0) * half_w).astype(np.intp)
+        v = ((y.take(position) * inverse + 1.0) * half_h).astype(np.intp)
+        np.minimum(u, width - 1, out=u)
+        np.minimum(v, height - 1, out=v)
+        v *= width
+        v += u
+        measured = depth.reshape(-1).take(v)
+        seen = np.abs(zs - measured) <= self.tau
+        seen &= measured > 0
+        hit[candidates.take(position[seen])] = True
 
 
 def _check_views(depths, camera: PinholeCamera, extrinsics) -> tuple[np.ndarray, np.ndarray]:
