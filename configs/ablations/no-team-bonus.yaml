@@ -1,0 +1,3 @@
+# Reward ablation "− team bonus": no b_team term. Everything else as configs/default.yaml.
+env:
+  reward: {team_bonus: false}
