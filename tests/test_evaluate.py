@@ -1,14 +1,21 @@
-"""`colmar evaluate`: the fixed protocol, byte-identical reruns, summary/table/figure files, Ray == in-process."""
+"""`colmar evaluate`: the fixed protocol, byte-identical reruns, summary/table/figure files, Ray == in-process,
+scaling/budget tables, checkpoints classified into cooperative/non-cooperative and ablation tables."""
 
 import csv
 import json
+from pathlib import Path
 
 import pytest
 
 from colmar.cli import main
+from colmar.config import load_config
 from colmar.eval import parse_seeds, plan_episodes
 from colmar.eval.protocol import summary_columns
 from colmar.scenes.spec import parse_scene_specs
+from colmar.train.config import ExperimentConfig
+from colmar.train.trainer import Trainer
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 SMALL_OVERRIDES = ["sensor.width=32", "sensor.height=32", "observation.map_size=32"]
 ARGS = ["evaluate", "--methods", "random,oracle", "--scenes", "procedural:3:rooms=1", "--agents", "2",
@@ -52,6 +59,12 @@ def test_files_rows_and_columns(first_run):
     assert "| oracle (reference, GT access) |" in tables and " ± " in tables
     figures = {p.name for p in (first_run / "figures").iterdir()}
     assert {"coverage_random.png", "coverage_oracle.png", "coverage_N2_T6.png"} <= figures
+    # one N, one T, no checkpoints: the main table only
+    for title in ("Scaling with N", "Budget sweep", "Cooperative vs non-cooperative", "Reward ablations",
+                  "Input ablations"):
+        assert title not in tables
+    info = json.loads((first_run / "protocol.json").read_text())["methods_info"]
+    assert (info["random"]["kind"], info["oracle"]["kind"]) == ("baseline", "reference")
 
 
 def test_same_command_and_seeds_give_identical_results(first_run, tmp_path):
@@ -70,3 +83,65 @@ def test_unknown_and_checkpoint_methods_fail_clearly(tmp_path, capsys):
     assert main(["evaluate", "--methods", "random,ckpt:runs/x/last.pt@ours", "--out", str(tmp_path), "--quiet"]) == 2
     assert "runs/x/last.pt: checkpoint not found" in capsys.readouterr().err  # checked before any episode runs
     assert not (tmp_path / "results.jsonl").exists()
+
+
+def section(tables: str, title: str) -> str:
+    """The text of `## title` up to the next `## ` heading."""
+    return tables.split(f"## {title}\n", 1)[1].split("\n## ", 1)[0]
+
+
+def test_scaling_and_budget_tables_for_several_team_sizes_and_budgets(tmp_path):
+    assert main(["evaluate", "--methods", "random,greedy", "--scenes", "procedural:3:rooms=1", "--agents", "1,2",
+                 "--budget", "3,6", "--seeds", "1", "--out", str(tmp_path), "--quiet", "--no-figures",
+                 *SMALL_OVERRIDES]) == 0
+    tables = (tmp_path / "tables.md").read_text()
+    scaling, budgets = section(tables, "Scaling with N"), section(tables, "Budget sweep")
+    for budget in (3, 6):
+        assert f"### T = {budget}\n\n| method | N = 1 | N = 2 |\n|---|---|---|\n| random | " in scaling
+    for agents in (1, 2):
+        assert f"### N = {agents}\n\n| method | T = 3 | T = 6 |\n|---|---|---|\n| random | " in budgets
+    assert scaling.count("| greedy | ") == 2 and budgets.count("| greedy | ") == 2
+
+
+def tiny_checkpoint(run_dir: Path, *overrides: str) -> Path:
+    config = load_config(ExperimentConfig, CONFIGS / "ci.yaml", ["train.iterations=1", "train.checkpoint_every=1",
+                                                                  "tracking.wandb_mode=disabled", *overrides])
+    trainer = Trainer(config, run_dir)
+    trainer.run(show_progress=False)
+    return run_dir / "checkpoints" / "ckpt_000001.pt"
+
+
+def test_checkpoints_are_classified_into_cooperation_and_reward_ablation_tables(tmp_path):
+    checkpoints = {"ours": tiny_checkpoint(tmp_path / "full"),
+                   "single": tiny_checkpoint(tmp_path / "noncoop", "env.num_agents=1"),
+                   "noteam": tiny_checkpoint(tmp_path / "no-team-bonus", "env.reward.team_bonus=false")}
+    methods = ",".join(f"ckpt:{path}@{label}" for label, path in checkpoints.items())
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--methods", f"random,{methods}", "--scenes", "procedural:3:rooms=1", "--agents", "2",
+                 "--budget", "3", "--seeds", "1", "--out", str(out), "--quiet", "--no-figures", *SMALL_OVERRIDES,
+                 "observation.ego_extent=4.0"]) == 0
+    info = json.loads((out / "protocol.json").read_text())["methods_info"]
+    assert info[f"ckpt:{checkpoints['single']}@single"] == {
+        "label": "single", "kind": "learned", "trained_agents": 1, "cooperation": "non-cooperative",
+        "reward_ablation": "full", "input_ablation": "full"}
+    assert info[f"ckpt:{checkpoints['noteam']}@noteam"]["reward_ablation"] == "− team bonus"
+    tables = (out / "tables.md").read_text()
+    cooperation, rewards = section(tables, "Cooperative vs non-cooperative"), section(tables, "Reward ablations")
+    assert "| training | method | coverage % ↑ |" in cooperation
+    assert cooperation.index("| cooperative | ours |") < cooperation.index("| non-cooperative | single |")
+    assert "| noteam |" not in cooperation and "| random |" not in cooperation  # other reward / not trained
+    assert rewards.index("| full | ours |") < rewards.index("| − team bonus | noteam |") and "| single |" not in rewards
+    assert "Input ablations" not in tables and "Scaling with N" not in tables
+
+
+def test_every_ablation_config_loads_and_changes_its_factor_only():
+    default = load_config(ExperimentConfig)
+    changed = {"noncoop": ("env.num_agents", 1), "no-unique-coverage": ("env.reward.unique_coverage", False),
+               "no-team-bonus": ("env.reward.team_bonus", False), "no-penalties": ("env.reward.penalties", False),
+               "local-only": ("policy.inputs", "local"), "global-only": ("policy.inputs", "global")}
+    files = sorted((CONFIGS / "ablations").glob("*.yaml"))
+    assert {path.stem for path in files} == set(changed)
+    for path in files:
+        key, value = changed[path.stem]
+        assert load_config(ExperimentConfig, path) == load_config(ExperimentConfig, None, [f"{key}={value}"]) \
+            != default, path.name

@@ -11,9 +11,10 @@ Outputs in the output folder:
 - results.jsonl   one row per episode (`colmar.rollout.ROW_KEYS`, as `colmar rollout --json`)
 - curves.jsonl    the episode's coverage after every step, keyed like its row
 - summary.csv     mean and standard error per method x N x T over scenes x seeds
-- tables.md       the main comparison table(s), mean +- s.e.
+- tables.md       the main comparison per N x T, mean +- s.e.; coverage per N and per T when several were
+                  run; cooperative vs non-cooperative, reward and input ablations when the checkpoints differ
 - figures/        coverage vs step per method (and per N x T), with 95 % confidence bands
-- protocol.json   what was run (no timings)
+- protocol.json   what was run (no timings), with each method's kind and, for checkpoints, how it was trained
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from colmar.baselines import check_method, method_label
+from colmar.baselines import METHODS, REFERENCE_METHODS, check_method, method_label
 from colmar.env import EnvConfig
 from colmar.errors import ColmarError
 from colmar.scenes.spec import SceneSource, parse_scene_specs
@@ -156,9 +157,89 @@ def summary_columns() -> list[str]:
         [f"{metric}_{stat}" for metric in METRICS for stat in ("mean", "se")]
 
 
-def _cell(entry: dict, metric: str) -> str:
+# The reward switches of colmar.env.config.RewardConfig, named as the ablation tables name them.
+REWARD_SWITCHES = (("unique_coverage", "− unique coverage"), ("team_bonus", "− team bonus"),
+                   ("penalties", "− all penalties"))
+INPUT_ABLATIONS = {"all": "full", "local": "local-only", "global": "global-only"}
+# (title, methods_info field, its column header, the full model's value): each table varies one factor
+# of the trained checkpoints, among those that have the other factors as the full model has them.
+FACTOR_TABLES = (("Cooperative vs non-cooperative", "cooperation", "training", "cooperative"),
+                 ("Reward ablations", "reward_ablation", "reward", "full"),
+                 ("Input ablations", "input_ablation", "spatial inputs", "full"))
+
+
+def method_info(method: str) -> dict:
+    """How tables name and group a method; for a checkpoint, read from its training config."""
+    info = {"label": method_label(method), "kind": "reference" if method in REFERENCE_METHODS else "baseline",
+            "trained_agents": None, "cooperation": None, "reward_ablation": None, "input_ablation": None}
+    if method in METHODS:
+        return info
+    from colmar.baselines.learned import parse_checkpoint_method
+    from colmar.config import from_dict
+    from colmar.train.checkpoint import load_checkpoint
+    from colmar.train.config import ExperimentConfig
+
+    trained = from_dict(ExperimentConfig, json.loads(load_checkpoint(parse_checkpoint_method(method)[0])["config"]))
+    switched_off = [name for key, name in REWARD_SWITCHES if not getattr(trained.env.reward, key)]
+    # A single-agent policy run by each agent of a team is the non-cooperative baseline.
+    return {**info, "kind": "learned", "trained_agents": trained.env.num_agents,
+            "cooperation": "non-cooperative" if trained.env.num_agents == 1 else "cooperative",
+            "reward_ablation": ", ".join(switched_off) or "full",
+            "input_ablation": INPUT_ABLATIONS[trained.policy.inputs]}
+
+
+def _cell(entry: dict | None, metric: str) -> str:
+    if entry is None:
+        return "–"
     digits = 3 if metric == "collision_rate" else 1
     return f"{entry[f'{metric}_mean']:.{digits}f} ± {entry[f'{metric}_se']:.{digits}f}"
+
+
+def _markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + \
+        ["| " + " | ".join(row) + " |" for row in rows] + [""]
+
+
+def _metric_rows(entries: list[dict], prefix: Callable[[dict], list[str]] = lambda e: []) -> list[list[str]]:
+    return [prefix(e) + [e["label"]] + [_cell(e, metric) for metric, _ in TABLE_COLUMNS] + [str(e["episodes"])]
+            for e in entries]
+
+
+def _metric_header(prefix: Sequence[str] = ()) -> list[str]:
+    return [*prefix, "method", *(h for _, h in TABLE_COLUMNS), "episodes"]
+
+
+def _sweep_tables(summary: list[dict], swept: str, fixed: str) -> list[str]:
+    """Coverage per value of `swept` ("agents" or "budget"), rows = methods, one table per value of `fixed`."""
+    symbol = {"agents": "N", "budget": "T"}
+    lines = []
+    for fixed_value in sorted({e[fixed] for e in summary}):
+        entries = {(e["method"], e[swept]): e for e in summary if e[fixed] == fixed_value}
+        methods = list(dict.fromkeys(method for method, _ in entries))
+        values = sorted({value for _, value in entries})
+        rows = [[method_label(method)] + [_cell(entries.get((method, value)), "coverage") for value in values]
+                for method in methods]
+        lines += [f"### {symbol[fixed]} = {fixed_value}", "",
+                  *_markdown_table(["method", *(f"{symbol[swept]} = {value}" for value in values)], rows)]
+    return lines
+
+
+def _factor_tables(summary: list[dict], methods_info: dict, field: str, header: str, full: str) -> list[str]:
+    """The main metrics of the checkpoints that differ from the full model in `field` only; empty if none do."""
+    others_full = {f: value for _, f, _, value in FACTOR_TABLES if f != field}
+    chosen = [m for m, info in methods_info.items()
+              if info["kind"] == "learned" and all(info[f] == value for f, value in others_full.items())]
+    if len({methods_info[m][field] for m in chosen}) < 2:
+        return []
+    groups = list(dict.fromkeys([full] + [methods_info[m][field] for m in chosen]))
+    rank = {m: (groups.index(methods_info[m][field]), i) for i, m in enumerate(chosen)}
+    lines = []
+    for agents, budget in sorted({(e["agents"], e["budget"]) for e in summary}):
+        entries = sorted((e for e in summary if e["method"] in rank and (e["agents"], e["budget"]) == (agents, budget)),
+                         key=lambda e: rank[e["method"]])
+        rows = _metric_rows(entries, lambda e: [methods_info[e["method"]][field]])
+        lines += [f"### N = {agents}, T = {budget}", "", *_markdown_table(_metric_header([header]), rows)]
+    return lines
 
 
 def tables_markdown(summary: list[dict], protocol: dict) -> str:
@@ -170,15 +251,21 @@ def tables_markdown(summary: list[dict], protocol: dict) -> str:
     for agents in sorted({e["agents"] for e in summary}):
         for budget in sorted({e["budget"] for e in summary}):
             entries = [e for e in summary if e["agents"] == agents and e["budget"] == budget]
-            if not entries:
-                continue
-            lines += [f"## N = {agents}, T = {budget}", "",
-                      "| method | " + " | ".join(h for _, h in TABLE_COLUMNS) + " | episodes |",
-                      "|---|" + "---|" * (len(TABLE_COLUMNS) + 1)]
-            for entry in entries:
-                cells = [_cell(entry, metric) for metric, _ in TABLE_COLUMNS]
-                lines.append(f"| {entry['label']} | " + " | ".join(cells) + f" | {entry['episodes']} |")
-            lines.append("")
+            if entries:
+                lines += [f"## N = {agents}, T = {budget}", "", *_markdown_table(_metric_header(),
+                                                                                _metric_rows(entries))]
+    if len(protocol["agents"]) > 1:
+        lines += ["## Scaling with N", "", "Coverage % ↑ per team size N.", "",
+                  *_sweep_tables(summary, "agents", "budget")]
+    if len(protocol["budgets"]) > 1:
+        lines += ["## Budget sweep", "", "Coverage % ↑ per budget T (steps per agent).", "",
+                  *_sweep_tables(summary, "budget", "agents")]
+    for title, field, header, full in FACTOR_TABLES:
+        factor_lines = _factor_tables(summary, protocol["methods_info"], field, header, full)
+        if factor_lines:
+            lines += [f"## {title}", "", "Checkpoints trained as the full model (cooperative, full reward, all "
+                      "spatial inputs) except in the first column. A non-cooperative policy was trained with one "
+                      "agent; each agent of the team runs it on its own.", "", *factor_lines]
     return "\n".join(lines)
 
 
@@ -290,13 +377,14 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
     for t in budgets:
         if t < 1:
             raise ColmarError(f"--budget: budgets must be >= 1, got {t}")
+    methods_info = {method: method_info(method) for method in methods}
     episodes = plan_episodes(methods, sources, agents, budgets, seeds)
     results = _execute(episodes, base, workers, show_progress)
     rows = [row for row, _ in results]
     curves = [{**{k: row[k] for k in KEY_FIELDS}, "coverage_curve": curve} for row, curve in results]
-    protocol = {"methods": methods, "scene_spec": scenes, "scenes": [s.name for s in sources], "agents": agents,
-                "budgets": budgets, "seeds": seeds, "episodes": len(episodes), "workers_independent": True,
-                "env_config": asdict(base)}
+    protocol = {"methods": methods, "methods_info": methods_info, "scene_spec": scenes,
+                "scenes": [s.name for s in sources], "agents": agents, "budgets": budgets, "seeds": seeds,
+                "episodes": len(episodes), "workers_independent": True, "env_config": asdict(base)}
     paths = write_outputs(Path(out), rows, curves, methods, protocol, figures)
     return {"paths": paths, "summary": summarise(rows, methods), "rows": rows}
 
