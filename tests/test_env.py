@@ -11,6 +11,7 @@ from colmar.env.collision import resolve_moves
 from colmar.env.config import ObservationConfig, SensorConfig
 from colmar.env.observations import EGO_CHANNELS
 from colmar.env.primitives import apply_primitives
+from colmar.mapping.occupancy import frontier_mask
 from colmar.scenes.procedural import eval_seeds
 from colmar.scenes.spec import parse_scene_spec
 from tests.conftest import shared_scene
@@ -42,6 +43,9 @@ def test_episode_runs_to_budget_with_reported_terms_and_monotone_coverage():
         assert set(info["reward_terms"]) == {"coverage", "team", "stagnation", "collision", "crowding"}
         assert rewards["agent_0"] == pytest.approx(sum(info["reward_terms"].values()))
         coverages.append(info["coverage"])
+        team_map = env.team_map  # its frontier is updated around the changed cells only
+        np.testing.assert_array_equal(team_map.frontier, frontier_mask(team_map.occupancy.state, env.scene.flight_mask,
+                                                                       SMALL.map.min_frontier_cluster))
         for space_key, value in observations["agent_1"].items():
             assert env.observation_space("agent_1")[space_key].contains(value)
     assert steps == SMALL.budget and all(truncations.values()) and not any(terminations.values())

@@ -27,6 +27,7 @@ from colmar.mapping.occupancy import (
     frontier_mask,
     frontier_ratio,
     top_down,
+    updated_frontier,
 )
 
 CELL = 0.1
@@ -340,6 +341,41 @@ def test_cells_outside_the_flight_volume_are_never_frontier():
     flight = np.ones(shape, bool)
     flight[4] = False
     assert not frontier_mask(state, flight).any()
+
+
+@pytest.mark.parametrize("min_cluster", [1, 5, 8])
+def test_updated_frontier_equals_the_full_recompute_after_random_edits(min_cluster):
+    # Sparse unknown cells among free and occupied ones: many clusters of 1-7 cells, which
+    # edits merge and split, so small-cluster removal is exercised on both sides of min_cluster.
+    rng = np.random.default_rng(min_cluster)
+    shape = (24, 20, 12)
+    flight = rng.random(shape) > 0.05
+    state = rng.choice([UNKNOWN, FREE, OCCUPIED], size=shape, p=[0.04, 0.66, 0.3]).astype(np.uint8)
+    frontier = frontier_mask(state, flight, min_cluster)
+    for _ in range(80):
+        before = state.copy()
+        corner = rng.integers(0, shape)
+        box = tuple(slice(c, c + s) for c, s in zip(corner, rng.integers(1, 4, 3)))  # clipped at the far faces
+        edit = rng.random(state[box].shape) < 0.5
+        state[box][edit] = rng.choice([UNKNOWN, FREE, OCCUPIED], size=int(edit.sum()))
+        previous = frontier.copy()
+        frontier = updated_frontier(frontier, state, flight, np.flatnonzero(before != state), min_cluster)
+        np.testing.assert_array_equal(frontier, frontier_mask(state, flight, min_cluster))
+    np.testing.assert_array_equal(updated_frontier(frontier, state, flight, np.zeros(0, np.int64), min_cluster),
+                                  frontier)
+    assert previous is not frontier  # a new mask each time: a caller may hold the old one
+
+
+def test_updated_frontier_drops_a_cluster_cut_below_min_cluster_at_its_far_end():
+    flight = np.ones((12, 9, 9), bool)
+    state = np.zeros((12, 9, 9), np.uint8)
+    state[2:7, 4, 4] = FREE  # a line of 5 cells, all next to unknown: one cluster of 5
+    frontier = frontier_mask(state, flight)
+    assert frontier.sum() == 5
+    before = state.copy()
+    state[2, 4, 4] = OCCUPIED  # 4 left: the cell 4 away from the edit drops too
+    frontier = updated_frontier(frontier, state, flight, np.flatnonzero(before != state))
+    assert not frontier.any()
 
 
 def test_frontier_ratio():

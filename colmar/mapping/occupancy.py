@@ -313,6 +313,43 @@ def frontier_mask(state: np.ndarray, flight_mask: np.ndarray, min_cluster: int =
     """
     state = _check_grid("state", state, None, np.uint8)
     flight_mask = _check_grid("flight_mask", flight_mask, state.shape, bool)
+    return _frontier_in(state, flight_mask, tuple(slice(0, n) for n in state.shape), min_cluster)
+
+
+def updated_frontier(frontier: np.ndarray, state: np.ndarray, flight_mask: np.ndarray, changed: np.ndarray,
+                     min_cluster: int = 5) -> np.ndarray:
+    """`frontier_mask(state, flight_mask, min_cluster)`, given `frontier`, the mask before the cells at flat
+    indices `changed` changed state; recomputed only in the bounding box of the changes (plus margins).
+
+    A change flips the raw frontier test of cells within 1 cell. A cell farther than min_cluster
+    from those keeps its status: its cluster either touches no flipped cell (then it is the same
+    cluster) or is big before and after (a small one touching them lies within min_cluster - 1 cells).
+    Clusters are labelled min_cluster cells beyond that box, so every cluster under min_cluster
+    cells inside it is whole, and a larger one shows at least min_cluster of its cells.
+    """
+    state = _check_grid("state", state, None, np.uint8)
+    flight_mask = _check_grid("flight_mask", flight_mask, state.shape, bool)
+    frontier = _check_grid("frontier", frontier, state.shape, bool).copy()
+    if len(changed) == 0:
+        return frontier
+    index = np.unravel_index(changed, state.shape)
+    reach = min_cluster + 1
+    written = tuple(slice(max(0, int(i.min()) - reach), min(n, int(i.max()) + 1 + reach))
+                    for i, n in zip(index, state.shape))
+    labelled = _grown(written, min_cluster, state.shape)
+    inner = tuple(slice(w.start - b.start, w.stop - b.start) for w, b in zip(written, labelled))
+    frontier[written] = _frontier_in(state, flight_mask, labelled, min_cluster)[inner]
+    return frontier
+
+
+def _grown(box: tuple[slice, ...], cells: int, shape) -> tuple[slice, ...]:
+    return tuple(slice(max(0, b.start - cells), min(n, b.stop + cells)) for b, n in zip(box, shape))
+
+
+def _frontier_in(state: np.ndarray, flight_mask: np.ndarray, box: tuple[slice, ...], min_cluster: int) -> np.ndarray:
+    """The frontier test on the cells of `box` (slices), with clusters cut at the box's faces."""
+    halo = _grown(box, 1, state.shape)  # the unknown neighbours of the box's face cells
+    state, flight_mask = state[halo], flight_mask[halo]
     unknown = (state == UNKNOWN) & flight_mask
     near_unknown = np.zeros(state.shape, dtype=bool)
     # Shift by slicing, not np.roll: a border cell has no neighbour beyond the grid.
@@ -321,11 +358,12 @@ def frontier_mask(state: np.ndarray, flight_mask: np.ndarray, min_cluster: int =
         upper = tuple(slice(1, None) if a == axis else slice(None) for a in range(3))
         near_unknown[lower] |= unknown[upper]
         near_unknown[upper] |= unknown[lower]
-    frontier = near_unknown & (state == FREE) & flight_mask
+    inner = tuple(slice(b.start - h.start, b.stop - h.start) for b, h in zip(box, halo))
+    frontier = (near_unknown & (state == FREE) & flight_mask)[inner]
     labels, _ = ndimage.label(frontier, structure=np.ones((3, 3, 3), dtype=bool))
-    big = np.bincount(labels.ravel()) >= min_cluster
-    big[0] = False
-    return big[labels]
+    cluster = labels[frontier]
+    frontier[frontier] = np.bincount(cluster)[cluster] >= min_cluster
+    return frontier
 
 
 def frontier_ratio(state: np.ndarray, frontier: np.ndarray, flight_mask: np.ndarray) -> float:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from colmar.geometry import PinholeCamera
-from colmar.mapping.occupancy import OccupancyGrid, VisitMap, frontier_mask, frontier_ratio, top_down
+from colmar.mapping.occupancy import OccupancyGrid, VisitMap, frontier_ratio, top_down, updated_frontier
 from colmar.mapping.tsdf import TSDFConfig, TSDFMap
 
 
@@ -46,8 +46,11 @@ class TeamMap:
         for depth, rgb, extrinsic, block in zip(depths, rgbs, extrinsics, blocks):
             self.tsdf.integrate(depth, rgb, camera, extrinsic, block)
         after = np.stack([self.tsdf.render(camera, e, b, with_color=False)[0] for e, b in zip(extrinsics, blocks)])
+        state_before = self.occupancy.state.copy()
         newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
-        self.frontier = frontier_mask(self.occupancy.state, self.scene.flight_mask, self.min_frontier_cluster)
+        changed = np.flatnonzero(state_before != self.occupancy.state)
+        self.frontier = updated_frontier(self.frontier, self.occupancy.state, self.scene.flight_mask, changed,
+                                         self.min_frontier_cluster)
         return FusionResult(before, after, newly_occupied)
 
     def top_down(self) -> np.ndarray:
