@@ -8,6 +8,7 @@ commands never start a private Ray.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import time
 
@@ -18,6 +19,8 @@ NO_CLUSTER_HINT = ("start one with `ray start --head --dashboard-host=127.0.0.1`
 
 
 def connect_cluster(address: str | None) -> None:
+    # Ray 2.60 clusters use token auth; a client reads ~/.ray/auth_token only in this mode, set before import.
+    os.environ.setdefault("RAY_AUTH_MODE", "token")
     import ray
 
     from colmar.ray_session import NAMESPACE
@@ -25,9 +28,8 @@ def connect_cluster(address: str | None) -> None:
     if ray.is_initialized():
         return
     address = address or os.environ.get("RAY_ADDRESS") or "auto"
-    os.environ.setdefault("RAY_AUTH_MODE", "token")  # Ray 2.60 clusters use token auth; clients read ~/.ray
     try:
-        ray.init(address=address, namespace=NAMESPACE, log_to_driver=False)
+        ray.init(address=address, namespace=NAMESPACE, log_to_driver=False, logging_level=logging.WARNING)
     except ConnectionError as error:
         raise ColmarError(f"no Ray cluster at {address!r} ({error}); {NO_CLUSTER_HINT}") from None
 

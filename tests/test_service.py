@@ -2,10 +2,14 @@
 
 import json
 import os
+import re
+import subprocess
+import sys
 import time
 
 import pytest
 import ray
+from ray.cluster_utils import Cluster
 
 from colmar.config import to_dict
 from colmar.env import EnvConfig
@@ -127,3 +131,37 @@ def test_store_requeues_interrupted_jobs_in_order_and_reports_corruption(tmp_pat
     corrupt.write_bytes(os.urandom(4096))
     with pytest.raises(ColmarError, match="corrupt.sqlite"):
         JobStore(corrupt)
+
+
+def colmar_cli(*args, address, timeout=300):
+    env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "WANDB_MODE": "offline"}
+    done = subprocess.run([sys.executable, "-m", "colmar", "service", *args, "--address", address], env=env,
+                          capture_output=True, text=True, timeout=timeout)
+    return done.returncode, done.stdout, done.stderr
+
+
+def test_cli_drives_a_service_that_outlives_each_command(tmp_path):
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 2, "include_dashboard": False})
+    try:
+        address = cluster.address
+        rc, _, err = colmar_cli("status", address=address)
+        assert rc == 2 and "colmar service start" in err
+        rc, out, err = colmar_cli("start", "--dir", str(tmp_path / "svc"), "--wandb-mode", "disabled",
+                                  address=address)
+        assert rc == 0 and f"{tmp_path / 'svc'}/jobs.sqlite" in out, err
+        rc, out, err = colmar_cli("submit", "--methods", "random", "--scenes", "procedural-eval:1", "--agents", "1",
+                                  "--budget", "8", "--seeds", "1", "--id", "cli-job", "--wait", "budget=8",
+                                  address=address)
+        assert rc == 0, err
+        assert out.startswith("cli-job: queued") and "job cli-job: done" in out and "| random |" in out
+        rc, out, _ = colmar_cli("status", address=address)
+        assert rc == 0 and re.search(r"^cli-job\s+done\s+1\s+random", out, re.M), out
+        rc, _, err = colmar_cli("show", "no-such-job", address=address)
+        assert rc == 2 and "no job 'no-such-job'" in err
+        assert colmar_cli("stop", address=address)[0] == 0
+        assert colmar_cli("start", "--dir", str(tmp_path / "svc"), address=address)[0] == 0
+        rc, out, _ = colmar_cli("status", "cli-job", "--json", address=address)
+        assert rc == 0 and json.loads(out)[0]["state"] == "done"
+        assert colmar_cli("stop", address=address)[0] == 0
+    finally:
+        cluster.shutdown()
