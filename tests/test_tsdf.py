@@ -316,6 +316,20 @@ def test_render_with_the_current_frames_blocks(gt):
     assert np.mean(np.abs(after - tsdf.render(CAMERA, extrinsic)[0]) <= VOXEL) >= 0.98
 
 
+def test_a_prepared_frame_fuses_as_integrate_does(gt):
+    # The env prepares each frame once for its blocks, its d_before render and its fusion.
+    depth, color, extrinsic = gt.view(POSE_B)
+    by_frame, by_integrate = fused(gt, POSE_A), fused(gt, POSE_A)
+    frame = by_frame.frame(depth, CAMERA, extrinsic)
+    by_frame.integrate_frame(frame, color, CAMERA)
+    blocks = by_integrate.integrate(depth, color, CAMERA, extrinsic)
+    np.testing.assert_array_equal(frame.blocks.numpy(), blocks.numpy())
+    for with_color in (False, True):
+        for a, b in zip(by_frame.render(CAMERA, extrinsic, blocks, with_color=with_color),
+                        by_integrate.render(CAMERA, extrinsic, blocks, with_color=with_color)):
+            np.testing.assert_array_equal(a, b)
+
+
 # ---------------------------------------------------------------- multi-agent
 
 

@@ -41,17 +41,21 @@ class TeamMap:
 
     def fuse_step(self, depths: np.ndarray, rgbs: np.ndarray, camera: PinholeCamera,
                   extrinsics: np.ndarray) -> FusionResult:
-        blocks = [self.tsdf.frustum_blocks(depth, camera, extrinsic) for depth, extrinsic in zip(depths, extrinsics)]
-        before = np.stack([self.tsdf.render(camera, e, b, with_color=False)[0] for e, b in zip(extrinsics, blocks)])
-        for depth, rgb, extrinsic, block in zip(depths, rgbs, extrinsics, blocks):
-            self.tsdf.integrate(depth, rgb, camera, extrinsic, block)
-        after = np.stack([self.tsdf.render(camera, e, b, with_color=False)[0] for e, b in zip(extrinsics, blocks)])
+        frames = [self.tsdf.frame(depth, camera, extrinsic) for depth, extrinsic in zip(depths, extrinsics)]
+        before = self._rendered_depths(camera, extrinsics, frames)
+        for frame, rgb in zip(frames, rgbs):
+            self.tsdf.integrate_frame(frame, rgb, camera)
+        after = self._rendered_depths(camera, extrinsics, frames)
         state_before = self.occupancy.state.copy()
         newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
         changed = np.flatnonzero(state_before != self.occupancy.state)
         self.frontier = updated_frontier(self.frontier, self.occupancy.state, self.scene.flight_mask, changed,
                                          self.min_frontier_cluster)
         return FusionResult(before, after, newly_occupied)
+
+    def _rendered_depths(self, camera: PinholeCamera, extrinsics: np.ndarray, frames) -> np.ndarray:
+        return np.stack([self.tsdf.render(camera, extrinsic, frame.blocks, with_color=False)[0]
+                         for extrinsic, frame in zip(extrinsics, frames)])
 
     def top_down(self) -> np.ndarray:
         return top_down(self.occupancy.state, self.frontier, *self.scene.flight_band)

@@ -103,6 +103,15 @@ class _CameraTensors:
     fragments_per_block: int  # upper bound of range-map fragments one block can take
 
 
+@dataclass(frozen=True)
+class Frame:
+    """A depth frame as it is fused, so that its blocks and its fusion share one preparation."""
+
+    padded_depth: np.ndarray | None  # the PAD-padded float32 depth; None when no pixel is valid within range
+    extrinsic: o3d.core.Tensor
+    blocks: o3d.core.Tensor  # (M, 3) int32 blocks it is fused into
+
+
 def _camera_tensors(camera: PinholeCamera) -> _CameraTensors:
     intrinsic = camera.intrinsic
     # ray_cast casts pixel x through K coordinate x: centres at integers.
@@ -220,34 +229,42 @@ class TSDFMap:
         )
 
     # ------------------------------------------------------------------ fusion
+    def frame(self, depth: np.ndarray, camera: PinholeCamera, extrinsic: np.ndarray,
+              block_coords: o3d.core.Tensor | None = None) -> Frame:
+        """A depth frame prepared for `integrate_frame`, with its `frustum_blocks` unless `block_coords` is given."""
+        padded = self._padded_depth(depth, camera)
+        extrinsic_t = o3d.core.Tensor(extrinsic)
+        if block_coords is None:
+            block_coords = _empty_block_coords(self.device) if padded is None else \
+                self._touched_blocks(padded, camera, extrinsic_t)
+        return Frame(padded, extrinsic_t, block_coords)
+
     def frustum_blocks(self, depth: np.ndarray, camera: PinholeCamera, extrinsic: np.ndarray) -> o3d.core.Tensor:
         """(M, 3) int32 blocks within alloc_band_voxels of a depth frame's samples, along their rays."""
-        padded = self._padded_depth(depth, camera)
-        if padded is None:
-            return _empty_block_coords(self.device)
-        return self._touched_blocks(padded, camera, o3d.core.Tensor(extrinsic))
+        return self.frame(depth, camera, extrinsic).blocks
 
     def integrate(self, depth: np.ndarray, color: np.ndarray, camera: PinholeCamera, extrinsic: np.ndarray,
                   block_coords: o3d.core.Tensor | None = None) -> o3d.core.Tensor:
         """Fuse one RGB-D frame into `block_coords` (default: its `frustum_blocks`); returns the blocks used."""
+        frame = self.frame(depth, camera, extrinsic, block_coords)
+        self.integrate_frame(frame, color, camera)
+        return frame.blocks
+
+    def integrate_frame(self, frame: Frame, color: np.ndarray, camera: PinholeCamera) -> None:
+        """Fuse a prepared frame with its colour image into the frame's blocks."""
         rgb = np.asarray(color)
         if rgb.shape != (camera.height, camera.width, 3):
             raise ValueError(f"color shape {rgb.shape} does not match camera {camera.height}x{camera.width}x3")
-        padded = self._padded_depth(depth, camera)
-        if padded is None:
-            return _empty_block_coords(self.device) if block_coords is None else block_coords
-        extrinsic_t = o3d.core.Tensor(extrinsic)
-        if block_coords is None:
-            block_coords = self._touched_blocks(padded, camera, extrinsic_t)
+        if frame.padded_depth is None:
+            return
         rgb = rgb.astype(np.float32) / np.float32(255.0) if rgb.dtype == np.uint8 else rgb.astype(np.float32)
         rgb = np.pad(rgb, ((PAD, PAD), (PAD, PAD), (0, 0)), mode="edge")
         self._grid.integrate(
-            block_coords, o3d.t.geometry.Image(o3d.core.Tensor(padded, device=self.device)),
+            frame.blocks, o3d.t.geometry.Image(o3d.core.Tensor(frame.padded_depth, device=self.device)),
             o3d.t.geometry.Image(o3d.core.Tensor(rgb, device=self.device)), self._camera(camera).fuse_intrinsic,
-            extrinsic_t, depth_scale=1.0, depth_max=self._depth_max(camera),
+            frame.extrinsic, depth_scale=1.0, depth_max=self._depth_max(camera),
             trunc_voxel_multiplier=self.config.trunc_voxels,
         )
-        return block_coords
 
     # ------------------------------------------------------------------ rendering
     def active_block_coords(self) -> np.ndarray:
