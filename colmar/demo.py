@@ -3,8 +3,10 @@
 1. a look at the simulation: one camera flies through a procedural scene and fuses
    the shared TSDF and occupancy maps (overview.png, tsdf_mesh.ply);
 2. local training with 2 Ray rollout workers on procedural scenes (configs/local.yaml);
-3. an evaluation of the trained policy against the baselines on held-out scenes;
-4. a 3DGS reconstruction of one evaluation episode, scored on held-out test views.
+3. the trainer's evaluation hook queues the final checkpoint on the evaluation service
+   (services/), which runs it against the baselines on held-out scenes and fits 3DGS
+   to one of its episodes, scored on held-out test views; the demo waits for that job;
+4. the tables and figures.
 Everything lands in one folder, and the last line says where.
 """
 
@@ -99,39 +101,35 @@ def simulation_overview(scene_spec: str, out: Path) -> dict:
             "frontier_ratio": round(frontier_ratio(occupancy.state, frontier, scene.flight_mask), 4)}
 
 
-def train_locally(out: Path, overrides: list[str]):
+def train_and_evaluate(out: Path, overrides: list[str]):
+    """Local training; its evaluation hook queues the final checkpoint on the evaluation service, then waits."""
     from colmar.config import load_config
+    from colmar.errors import ColmarError
     from colmar.train.config import ExperimentConfig
-    from colmar.train.run import make_pool
+    from colmar.train.run import make_evaluations, make_pool
     from colmar.train.trainer import Trainer
 
     config = load_config(ExperimentConfig, DEMO_CONFIG, overrides)
-    trainer = Trainer(config, out / "run", pool=make_pool(config))
+    if not config.train.eval_every:
+        raise ColmarError("the demo evaluates through the service: train.eval_every must be > 0")
+    run_dir = out / "run"
+    pool = make_pool(config)
+    evaluations = make_evaluations(config, run_dir)
+    trainer = Trainer(config, run_dir, pool=pool, evaluation_hook=evaluations)
     trainer.run()
-    return config, trainer
-
-
-def evaluate_demo(config, checkpoint: Path, out: Path) -> dict:
-    """The evaluation protocol at demo size: trained policy vs baselines, 2 seeds, on Ray."""
-    from colmar.eval import run_evaluation
-
-    methods = [f"ckpt:{checkpoint.resolve()}@colmar", "random", "greedy", "frontier"]
-    return run_evaluation(methods, config.scenes.eval, [config.env.num_agents], [config.env.budget], 2,
-                          out / "eval", workers=config.train.workers, config=config.env)
-
-
-def reconstruct_demo(config, checkpoint: Path, out: Path, iterations: int) -> dict:
-    """Save one episode of the trained team on the first evaluation scene, then fit 3DGS to it."""
-    from colmar.rollout import run_episode
-    from colmar.scenes.spec import parse_scene_specs
-    from colmar.splat.reconstruct import reconstruct_episode
-
-    source = parse_scene_specs(config.scenes.eval)[0]
-    run_episode(f"ckpt:{checkpoint.resolve()}@colmar", [source], config.env, 0, save_episode=out / "episode")
-    return reconstruct_episode(out / "episode", out / "reconstruction", iterations=iterations)
+    print("3/4 evaluation job on the service: the trained policy against the baselines on held-out scenes, "
+          "and a 3DGS fit of one of its episodes")
+    finished = evaluations.wait()
+    if not finished:
+        raise ColmarError("no evaluation job was submitted (see the warning above)")
+    failed = [entry for entry in finished if entry["state"] == "failed"]
+    if failed:
+        raise ColmarError(f"evaluation job {failed[0]['id']} failed:\n{failed[0]['error']}")
+    return trainer, finished[-1]["result"]
 
 
 def run_demo(args) -> int:
+    from colmar.baselines import method_label
     from colmar.plots import plot_training
 
     out = Path(args.out)
@@ -144,21 +142,20 @@ def run_demo(args) -> int:
     print("1/4 simulation: one camera through a procedural scene")
     overview = simulation_overview(args.scene, out)
     print("2/4 training: 2 rollout workers on Ray, the learner in this process")
-    config, trainer = train_locally(out, list(args.overrides))
+    trainer, evaluation = train_and_evaluate(out, [f"evaluation.splat_iterations={args.splat_iterations}",
+                                                           *args.overrides])
     plot_training(out / "run")
-    print("3/4 evaluation: the trained policy against the baselines on held-out scenes")
-    checkpoint = trainer.run_dir / "checkpoints" / f"ckpt_{trainer.iteration:06d}.pt"
-    evaluation = evaluate_demo(config, checkpoint, out)
-    print("4/4 reconstruction: 3DGS fit to one episode of the trained team, on held-out test views")
-    reconstruction = reconstruct_demo(config, checkpoint, out, args.splat_iterations)
+    print("4/4 results")
     summary = {"overview": overview, "iterations": trainer.iteration, "agent_steps": trainer.env_steps,
-               "evaluation": evaluation["summary"], "reconstruction": reconstruction,
-               "seconds": round(time.perf_counter() - started, 1)}
+               "evaluation": evaluation["summary"], "reconstructions": evaluation["reconstructions"],
+               "evaluation_job": evaluation["out"], "seconds": round(time.perf_counter() - started, 1)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print((out / "eval" / "tables.md").read_text())
-    print("3DGS on held-out test views: " + ", ".join(f"{key} {reconstruction[key]}" for key in
-                                                      ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm")))
+    print(evaluation["tables"])
+    for method, metrics in evaluation["reconstructions"].items():
+        print(f"3DGS of {method_label(method)} on held-out test views: " + ", ".join(
+            f"{key} {metrics[key]}" for key in ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm")))
+    job = Path(evaluation["out"]).relative_to(out.resolve())
     print(f"results in {out.resolve()}: overview.png, run/ (metrics, checkpoints, W&B files, "
-          f"figures/training_dynamics.png), eval/ (results.jsonl, summary.csv, tables.md, figures), "
-          f"episode/, reconstruction/ (gaussians.ply, test_views.png, metrics.json), summary.json")
+          f"figures/training_dynamics.png), {job}/ (the evaluation job: eval/ tables and figures, episodes/, "
+          f"splats/ with gaussians.ply and test_views.png, wandb/), summary.json")
     return 0

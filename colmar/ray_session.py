@@ -22,6 +22,7 @@ def connect(address: str | None = None, num_cpus: float = 1, log_to_driver: bool
         ray.init(address=address, namespace=NAMESPACE, log_to_driver=log_to_driver)
         return False
     os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # bind 127.0.0.1 only
-    ray.init(num_cpus=max(1, int(num_cpus + 0.999)), include_dashboard=False, namespace=NAMESPACE,
+    # address="local": a new private Ray even when `ray start` made a cluster on this machine.
+    ray.init(address="local", num_cpus=max(1, int(num_cpus + 0.999)), include_dashboard=False, namespace=NAMESPACE,
              log_to_driver=log_to_driver)
     return True

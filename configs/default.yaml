@@ -55,6 +55,14 @@ train:
   keep_checkpoints: 3
   on_worker_failure: drop
   eval_every: 0
+evaluation:
+  seeds: 2
+  baselines: ""
+  reconstruct: checkpoints
+  splat_iterations: 300
+  workers: 0
+  service_dir: null
+  wait_at_end: true
 tracking:
   wandb_mode: auto
   project: colmar

@@ -18,5 +18,11 @@ train:
   workers: 2
   slots_per_worker: 1
   checkpoint_every: 4
+  eval_every: 8          # one evaluation job, of the final weights
+evaluation:
+  baselines: random,greedy,frontier
+  seeds: 2
+  reconstruct: checkpoints
+  workers: 2             # the job starts when training ends, so the rollout CPUs are free
 tracking:
   wandb_mode: auto

@@ -53,7 +53,7 @@ def status_rows(entries: list[dict]) -> list[list[str]]:
         spec = entry["spec"]
         rows.append([entry["id"], entry["state"], str(entry["attempts"]), ",".join(spec["methods"])[:60],
                      spec["scenes"][-40:], ",".join(map(str, spec["agents"])), ",".join(map(str, spec["budgets"])),
-                     str(len(spec["seeds"])), "yes" if spec["reconstruct"] else "no", _age(entry["submitted"]),
+                     str(len(spec["seeds"])), str(len(spec["reconstruct"])), _age(entry["submitted"]),
                      _duration(entry)])
     return rows
 
@@ -106,8 +106,8 @@ def submit(args) -> int:
     from services.jobs import make_spec
 
     env = to_dict(load_config(EnvConfig, None, list(args.overrides)))
-    spec = make_spec(args.methods, args.scenes, args.agents, args.budget, args.seeds, env, args.reconstruct,
-                     args.splat_iterations, args.workers)
+    spec = make_spec(args.methods, args.scenes, args.agents, args.budget, args.seeds, env,
+                     "all" if args.reconstruct else "none", args.splat_iterations, args.workers)
     connect_cluster(args.address)
     answer = submit_job(spec, args.id)
     print(f"{answer['id']}: {'queued' if answer['new'] else 'already submitted (same id and spec)'}")

@@ -33,7 +33,7 @@ class JobSpec:
     budgets: list[int]
     seeds: list[int]
     env: dict = field(default_factory=dict)  # a full EnvConfig as a plain dict
-    reconstruct: bool = False  # fit 3DGS to the first episode of each method
+    reconstruct: list[str] = field(default_factory=list)  # methods whose first episode gets a 3DGS fit
     splat_iterations: int = 300
     workers: int = 0  # > 0: the job's episodes run as Ray tasks on that many CPUs
     origin: dict = field(default_factory=dict)  # e.g. {"run_dir": ..., "iteration": 8} for trainer jobs
@@ -139,6 +139,7 @@ def _plain(row: sqlite3.Row) -> dict:
     return job
 
 
+RECONSTRUCT_CHOICES = ("none", "all", "checkpoints")
 PROCEDURAL_KINDS = ("procedural", "procedural-train", "procedural-eval")
 
 
@@ -160,20 +161,26 @@ def absolute_method(method: str) -> str:
     return f"ckpt:{Path(path).resolve()}@{label}"
 
 
-def make_spec(methods, scenes: str, agents, budgets, seeds, env: dict, reconstruct: bool = False,
+def make_spec(methods, scenes: str, agents, budgets, seeds, env: dict, reconstruct: str = "none",
               splat_iterations: int = 300, workers: int = 0, origin: dict | None = None) -> JobSpec:
-    """A checked job spec from `colmar evaluate`-style arguments; errors name the bad value."""
+    """A checked job spec from `colmar evaluate`-style arguments; errors name the bad value.
+
+    `reconstruct`: which methods get a 3DGS fit of their first episode: none, all, or checkpoints
+    (the `ckpt:` methods, what a training run wants to follow)."""
     from colmar.eval.protocol import parse_int_list, parse_methods, parse_seeds
     from colmar.scenes.spec import parse_scene_specs
 
     # Labels are taken before paths become absolute, so `ckpt:runs/x.pt` keeps its short name.
     methods = [absolute_method(m) for m in parse_methods(methods)]
     parse_scene_specs(scenes)
+    if reconstruct not in RECONSTRUCT_CHOICES:
+        raise ColmarError(f"reconstruct={reconstruct!r}: expected one of {', '.join(RECONSTRUCT_CHOICES)}")
+    fitted = [m for m in methods if reconstruct == "all" or (reconstruct == "checkpoints" and m.startswith("ckpt:"))]
     if splat_iterations < 1:
         raise ColmarError(f"--splat-iterations must be >= 1, got {splat_iterations}")
     if workers < 0:
         raise ColmarError(f"--workers must be >= 0, got {workers}")
     return JobSpec(methods=methods, scenes=absolute_scene_spec(scenes), agents=parse_int_list(agents, "--agents"),
                    budgets=parse_int_list(budgets, "--budget"), seeds=parse_seeds(seeds), env=env,
-                   reconstruct=reconstruct, splat_iterations=splat_iterations, workers=workers,
+                   reconstruct=fitted, splat_iterations=splat_iterations, workers=workers,
                    origin=origin or {})

@@ -1,7 +1,7 @@
 """What the service does with one job, in one function (`run_job`), in the service's process.
 
 1. the evaluation protocol over the job's methods x scenes x N x T x seeds (`colmar.eval`);
-2. with `reconstruct`, one episode per method (first scene, N, T and seed) saved with its
+2. for each method in `reconstruct`, one episode (first scene, N, T and seed) saved with its
    128x96 RGB-D views, TSDF mesh and map figures, a 3DGS fit to it, scored on the
    scene's held-out test views;
 3. everything logged to W&B as a run of job type "eval", and to files:
@@ -74,10 +74,7 @@ def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> 
     env_config = from_dict(EnvConfig, spec.env)
     evaluation = run_evaluation(spec.methods, spec.scenes, spec.agents, spec.budgets, spec.seeds, job_dir / "eval",
                                 workers=spec.workers, config=env_config, show_progress=False)
-    reconstructions = {}
-    if spec.reconstruct:
-        for method in spec.methods:
-            reconstructions[method] = reconstruct_method(spec, method, env_config, job_dir)
+    reconstructions = {method: reconstruct_method(spec, method, env_config, job_dir) for method in spec.reconstruct}
     result = {"job": job_id, "out": str(job_dir.resolve()), "summary": evaluation["summary"],
               "reconstructions": reconstructions, "tables": (job_dir / "eval" / "tables.md").read_text(),
               "seconds": round(time.perf_counter() - started, 1)}

@@ -50,7 +50,7 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
     broken.write_bytes(b"ply\nformat binary_little_endian 1.0\nthis is not a mesh")
     folder = tmp_path / "service"
     service.start_service(folder, {"wandb_mode": "offline"})
-    slow = service.submit(tiny_spec(reconstruct=True, splat_iterations=30), "slow")["id"]
+    slow = service.submit(tiny_spec(reconstruct="all", splat_iterations=30), "slow")["id"]
     failing = service.submit(tiny_spec(scenes=str(broken)), "failing")["id"]
     plain = service.submit(tiny_spec(methods="random,greedy"))["id"]
     assert plain.startswith("job-")
@@ -105,6 +105,8 @@ def test_bad_submissions_name_the_value(tmp_path):
         tiny_spec(methods="frontir")
     with pytest.raises(ColmarError, match="not-a-checkpoint"):
         tiny_spec(methods=f"ckpt:{tmp_path / 'not-a-checkpoint.pt'}")
+    with pytest.raises(ColmarError, match="reconstruct='some'"):
+        tiny_spec(reconstruct="some")
     with pytest.raises(ColmarError, match="--splat-iterations"):
         tiny_spec(splat_iterations=0)
     from services.jobs import check_job_id

@@ -33,6 +33,20 @@ class TrainConfig:
 
 
 @dataclass(frozen=True)
+class EvaluationConfig:
+    seeds: int = option(2, "episodes per scene of each evaluation job: seeds 0..K-1", low=1)
+    baselines: str = option("", "comma list of baselines evaluated beside each checkpoint, e.g. random,frontier")
+    reconstruct: str = option("checkpoints", "3DGS fit of one episode per method: checkpoints, all or none",
+                              choices=("checkpoints", "all", "none"))
+    splat_iterations: int = option(300, "3DGS optimisation steps per fit", low=1)
+    workers: int = option(0, "episodes of a job as Ray tasks on this many CPUs (0: in the service's process)", low=0)
+    service_dir: str | None = option(None, "folder of the evaluation service the trainer starts when none runs "
+                                           "(null: RUN_DIR/eval-service)")
+    wait_at_end: bool = option(True, "with a private local Ray (which ends with the trainer), wait for the "
+                                     "submitted jobs after the last iteration")
+
+
+@dataclass(frozen=True)
 class TrackingConfig:
     wandb_mode: str = option("auto", "auto: online with an API key, else offline; or online/offline/disabled",
                              choices=("auto", "online", "offline", "disabled"))
@@ -49,4 +63,6 @@ class ExperimentConfig:
     policy: PolicyConfig = section(PolicyConfig, "the shared actor-critic network")
     ppo: PPOConfig = section(PPOConfig, "PPO hyperparameters (paper defaults)")
     train: TrainConfig = section(TrainConfig, "the training loop and runtime")
+    evaluation: EvaluationConfig = section(EvaluationConfig, "the jobs the trainer submits to the evaluation "
+                                                             "service every train.eval_every iterations")
     tracking: TrackingConfig = section(TrackingConfig, "Weights & Biases")

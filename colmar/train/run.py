@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -35,9 +36,39 @@ def make_pool(config: ExperimentConfig, address: str | None = None):
     return RayWorkerPool(config, address=address)
 
 
+def make_evaluations(config: ExperimentConfig, run_dir: Path, address: str | None = None):
+    """The trainer's evaluation hook (None when train.eval_every is 0); starts the service if none runs."""
+    if not config.train.eval_every:
+        return None
+    from colmar.ray_session import connect
+    from services.submitter import TrainingEvaluations
+
+    private = not (address or os.environ.get("RAY_ADDRESS"))
+    connect(address, max(1.0, config.train.workers * config.train.worker_cpus))
+    return TrainingEvaluations(config, run_dir, private_cluster=private)
+
+
+def finish_evaluations(evaluations, show_progress: bool = True) -> list[dict]:
+    """With a private Ray the service ends with this process: wait for its jobs, if the config says so."""
+    if evaluations is None:
+        return []
+    if not (evaluations.private_cluster and evaluations.config.evaluation.wait_at_end):
+        if evaluations.submitted:
+            print(f"evaluation jobs queued: {', '.join(evaluations.submitted)} (see `colmar service status`)")
+        return []
+    finished = evaluations.wait(show_progress)
+    for entry in finished:
+        where = entry["result"]["out"] if entry["state"] == "done" else "failed; `colmar service show` has why"
+        print(f"evaluation {entry['id']}: {entry['state']}, {where}")
+    return finished
+
+
 def train_from_cli(args) -> int:
     config, run_dir = resolve_config(args)
-    trainer = Trainer(config, run_dir, resume=bool(args.resume), pool=make_pool(config, args.address))
+    pool = make_pool(config, args.address)
+    evaluations = make_evaluations(config, run_dir, args.address)
+    trainer = Trainer(config, run_dir, resume=bool(args.resume), pool=pool, evaluation_hook=evaluations)
     trainer.run(show_progress=not args.quiet)
     print(f"run directory: {run_dir.resolve()} (iteration {trainer.iteration}, {trainer.env_steps:,} agent-steps)")
+    finish_evaluations(evaluations, show_progress=not args.quiet)
     return 0

@@ -207,11 +207,14 @@ class Trainer:
                     progress.update(task, completed=self.iteration, status=(
                         f"{metrics['env_steps_per_s']:.0f} env-steps/s  reward "
                         f"{'-' if reward is None else f'{reward:.2f}'}  coverage {metrics['map_quality_mean']:.1f}%"))
+                    saved = None
                     if self.iteration % self.config.train.checkpoint_every == 0 or self.iteration == total:
-                        tracker.log_checkpoint(self._save_checkpoint(), self.iteration)
+                        saved = self._save_checkpoint()
+                        tracker.log_checkpoint(saved, self.iteration)
                     every = self.config.train.eval_every
                     if self.evaluation_hook is not None and every and self.iteration % every == 0:
-                        self.evaluation_hook(self, ckpt.latest_checkpoint(self.run_dir))
+                        # The job evaluates this very iteration's weights, whatever checkpoint_every says.
+                        self.evaluation_hook(self, saved or self._save_checkpoint())
         finally:
             tracker.finish()
             self.pool.close()
