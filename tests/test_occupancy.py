@@ -410,6 +410,16 @@ def test_top_down_priorities():
         top_down(state, frontier, 2, 2)
 
 
+def test_top_down_is_each_columns_highest_priority_on_random_grids():
+    rng = np.random.default_rng(4)
+    state = rng.choice([UNKNOWN, FREE, OCCUPIED], size=(7, 6, 9)).astype(np.uint8)
+    frontier = rng.random(state.shape) < 0.3  # on any state: the priorities still decide
+    priority = np.where(state == OCCUPIED, TOP_OCCUPIED,
+                        np.where(frontier, TOP_FRONTIER, np.where(state == FREE, TOP_FREE, TOP_UNKNOWN)))
+    for z_lo, z_hi in ((0, 9), (2, 5), (8, 9)):
+        np.testing.assert_array_equal(top_down(state, frontier, z_lo, z_hi), priority[:, :, z_lo:z_hi].max(axis=2))
+
+
 # ---------------------------------------------------------------- visit map
 
 

@@ -24,6 +24,7 @@ TOP_UNKNOWN = np.uint8(0)
 TOP_FREE = np.uint8(1)
 TOP_FRONTIER = np.uint8(2)
 TOP_OCCUPIED = np.uint8(3)
+_TOP_CODE = np.array([TOP_UNKNOWN, TOP_FREE, TOP_OCCUPIED], dtype=np.uint8)  # indexed by state
 
 # Carving stops this many cells (Euclidean, along the ray) before the surface point,
 # so the surface cell itself is not freed.
@@ -385,10 +386,9 @@ def top_down(state: np.ndarray, frontier: np.ndarray, z_lo: int, z_hi: int) -> n
     frontier = _check_grid("frontier", frontier, state.shape, bool)
     if not 0 <= z_lo < z_hi <= state.shape[2]:
         raise ValueError(f"need 0 <= z_lo < z_hi <= {state.shape[2]}, got z_lo={z_lo} z_hi={z_hi}")
-    slab = state[:, :, z_lo:z_hi]
-    code = np.where(slab == FREE, TOP_FREE, TOP_UNKNOWN)
-    code[frontier[:, :, z_lo:z_hi]] = TOP_FRONTIER
-    code[slab == OCCUPIED] = TOP_OCCUPIED
+    # The codes are the priorities, so one max over z (frontier raising its cells to TOP_FRONTIER) does it.
+    code = _TOP_CODE.take(state[:, :, z_lo:z_hi])
+    np.maximum(code, frontier[:, :, z_lo:z_hi].view(np.uint8) * TOP_FRONTIER, out=code)
     return code.max(axis=2)
 
 
