@@ -7,7 +7,7 @@ export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 export WANDB_MODE ?= offline
 export WANDB_SILENT := true
 
-.PHONY: setup demo test test-slow bench clean
+.PHONY: setup demo test test-slow smoke bench clean
 
 setup:
 	@COLMAR_VENV=$(VENV) bash deploy/bootstrap.sh
@@ -20,6 +20,9 @@ test: setup
 
 test-slow: setup
 	$(PY) -m pytest -m "slow" $(ARGS)
+
+smoke: setup
+	$(PY) -m pytest -m smoke $(ARGS)
 
 bench: setup
 	$(PY) -m colmar bench sensing

@@ -43,6 +43,19 @@ def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) ->
     return reconstruct_episode(episode, splat, iterations=spec.splat_iterations)
 
 
+def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
+    """The photometric columns of the main comparison: one 3DGS fit per method, on held-out test views."""
+    from colmar.baselines import method_label
+    from colmar.eval.protocol import markdown_table
+
+    header = ["method", "PSNR (dB) ↑", "PSNR observed (dB) ↑", "SSIM ↑", "LPIPS ↓", "depth L1 (cm) ↓", "Gaussians"]
+    rows = [[method_label(method), *(f"{metrics[key]:.3f}" for key in PHOTOMETRIC), str(metrics["gaussians"])]
+            for method, metrics in reconstructions.items()]
+    return "\n".join([f"## 3DGS on held-out test views (N = {spec.agents[0]}, T = {spec.budgets[0]}, seed "
+                      f"{spec.seeds[0]}, first scene; {spec.splat_iterations} steps)", "",
+                      *markdown_table(header, rows)])
+
+
 def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict[str, float]:
     """Flat W&B keys: `<label>/N2_T100/coverage_mean`, `<label>/psnr`, ..."""
     from colmar.baselines import method_label
@@ -75,8 +88,11 @@ def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> 
     evaluation = run_evaluation(spec.methods, spec.scenes, spec.agents, spec.budgets, spec.seeds, job_dir / "eval",
                                 workers=spec.workers, config=env_config, show_progress=False)
     reconstructions = {method: reconstruct_method(spec, method, env_config, job_dir) for method in spec.reconstruct}
+    tables = job_dir / "eval" / "tables.md"
+    if reconstructions:
+        tables.write_text(tables.read_text().rstrip("\n") + "\n\n" + splat_table(spec, reconstructions))
     result = {"job": job_id, "out": str(job_dir.resolve()), "summary": evaluation["summary"],
-              "reconstructions": reconstructions, "tables": (job_dir / "eval" / "tables.md").read_text(),
+              "reconstructions": reconstructions, "tables": tables.read_text(),
               "seconds": round(time.perf_counter() - started, 1)}
     tracker = Tracker(from_dict(TrackingConfig, {**tracking, "upload_checkpoints": False}), job_dir,
                       run_id=f"eval-{job_id}", resolved_config={"job": job_id, **json.loads(spec.to_json())},

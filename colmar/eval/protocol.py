@@ -195,7 +195,7 @@ def _cell(entry: dict | None, metric: str) -> str:
     return f"{entry[f'{metric}_mean']:.{digits}f} ± {entry[f'{metric}_se']:.{digits}f}"
 
 
-def _markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + \
         ["| " + " | ".join(row) + " |" for row in rows] + [""]
 
@@ -220,7 +220,7 @@ def _sweep_tables(summary: list[dict], swept: str, fixed: str) -> list[str]:
         rows = [[method_label(method)] + [_cell(entries.get((method, value)), "coverage") for value in values]
                 for method in methods]
         lines += [f"### {symbol[fixed]} = {fixed_value}", "",
-                  *_markdown_table(["method", *(f"{symbol[swept]} = {value}" for value in values)], rows)]
+                  *markdown_table(["method", *(f"{symbol[swept]} = {value}" for value in values)], rows)]
     return lines
 
 
@@ -238,7 +238,7 @@ def _factor_tables(summary: list[dict], methods_info: dict, field: str, header: 
         entries = sorted((e for e in summary if e["method"] in rank and (e["agents"], e["budget"]) == (agents, budget)),
                          key=lambda e: rank[e["method"]])
         rows = _metric_rows(entries, lambda e: [methods_info[e["method"]][field]])
-        lines += [f"### N = {agents}, T = {budget}", "", *_markdown_table(_metric_header([header]), rows)]
+        lines += [f"### N = {agents}, T = {budget}", "", *markdown_table(_metric_header([header]), rows)]
     return lines
 
 
@@ -252,7 +252,7 @@ def tables_markdown(summary: list[dict], protocol: dict) -> str:
         for budget in sorted({e["budget"] for e in summary}):
             entries = [e for e in summary if e["agents"] == agents and e["budget"] == budget]
             if entries:
-                lines += [f"## N = {agents}, T = {budget}", "", *_markdown_table(_metric_header(),
+                lines += [f"## N = {agents}, T = {budget}", "", *markdown_table(_metric_header(),
                                                                                 _metric_rows(entries))]
     if len(protocol["agents"]) > 1:
         lines += ["## Scaling with N", "", "Coverage % ↑ per team size N.", "",
