@@ -73,6 +73,18 @@ def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict
     return flat
 
 
+def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Path]:
+    """W&B keys of the job's figures: coverage curves, and per fitted method its map progress and test views."""
+    from colmar.baselines import method_label
+
+    figures = {f"coverage/{path.stem}": path for path in sorted((job_dir / "eval" / "figures").glob("*.png"))}
+    for method in reconstructions:
+        name, label = method_folder(method), method_label(method)
+        figures[f"{label}/map_progress"] = job_dir / "episodes" / name / "map_progress.png"
+        figures[f"{label}/3dgs/test_views"] = job_dir / "splats" / name / "test_views.png"
+    return figures
+
+
 def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> dict:
     """Run `spec`, write its files under `job_dir` and its W&B run; return the result `show` prints."""
     from colmar.config import from_dict
@@ -97,8 +109,10 @@ def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> 
     tracker = Tracker(from_dict(TrackingConfig, {**tracking, "upload_checkpoints": False}), job_dir,
                       run_id=f"eval-{job_id}", resolved_config={"job": job_id, **json.loads(spec.to_json())},
                       job_type="eval")
+    step = int(spec.origin.get("iteration", 0))
     try:
-        tracker.log(wandb_metrics(evaluation["summary"], reconstructions), step=int(spec.origin.get("iteration", 0)))
+        tracker.log(wandb_metrics(evaluation["summary"], reconstructions), step=step)
+        tracker.log_media(job_figures(job_dir, reconstructions), {"summary": evaluation["summary"]}, step=step)
     finally:
         tracker.finish()
     (job_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")

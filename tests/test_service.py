@@ -89,6 +89,9 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
     history = history_rows(records)
     assert history[-1]["random/N1_T12/coverage_mean"] == pytest.approx(rows[0]["coverage"])
     assert history[-1]["random/3dgs/psnr"] == pytest.approx(splat["psnr"])
+    images = {path.name.split("_")[0] for path in (run_file.parent / "files" / "media").rglob("*.png")}
+    assert {"test", "map", "coverage"} <= images, images
+    assert list((run_file.parent / "files" / "media" / "table").rglob("summary*.table.json"))
 
     # Idempotent: the same spec again is the same job, and a new service on the folder reruns nothing.
     again = service.submit(tiny_spec(methods="random,greedy"))

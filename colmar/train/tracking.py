@@ -48,6 +48,16 @@ class Tracker:
     def log(self, metrics: dict, step: int) -> None:
         self.run.log({k: v for k, v in metrics.items() if isinstance(v, (int, float)) and v == v}, step=step)
 
+    def log_media(self, images: dict[str, Path], tables: dict[str, list[dict]], step: int) -> None:
+        """Figures as W&B images and lists of rows as W&B tables (evaluation jobs)."""
+        media = {key: self._wandb.Image(str(path)) for key, path in images.items() if Path(path).is_file()}
+        for key, rows in tables.items():
+            if rows:
+                columns = list(rows[0])
+                media[key] = self._wandb.Table(columns=columns, data=[[row[c] for c in columns] for row in rows])
+        if media:
+            self.run.log(media, step=step)
+
     def log_checkpoint(self, path: Path, iteration: int) -> None:
         if self.mode == "disabled" or not self.config.upload_checkpoints:
             return
