@@ -6,6 +6,7 @@ import re
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 import ray
@@ -171,3 +172,31 @@ def test_cli_drives_a_service_that_outlives_each_command(tmp_path):
         assert colmar_cli("stop", address=address)[0] == 0
     finally:
         cluster.shutdown()
+
+
+def test_trainer_queues_each_eval_iteration_and_goes_on(local_cluster, tmp_path, capsys):
+    from colmar.config import load_config
+    from colmar.train.config import ExperimentConfig
+    from colmar.train.trainer import Trainer
+    from services.submitter import TrainingEvaluations
+
+    config = load_config(ExperimentConfig, Path(__file__).parents[1] / "configs" / "ci.yaml", [
+        "train.iterations=2", "train.eval_every=1", "train.checkpoint_every=2", "train.keep_checkpoints=1",
+        "evaluation.seeds=1", "evaluation.reconstruct=none", "env.budget=8", "ppo.rollout_steps=8"])
+    run_dir = tmp_path / "run"
+    evaluations = TrainingEvaluations(config, run_dir, private_cluster=True)
+    trainer = Trainer(config, run_dir, evaluation_hook=evaluations)
+    trainer.run(show_progress=False)
+    expected = [f"train-{trainer.run_id}-iter00000{i}" for i in (1, 2)]
+    assert evaluations.submitted == expected
+    # Iteration 1 is no checkpoint_every iteration, yet its job has its own weights, kept from pruning.
+    assert sorted(p.name for p in (run_dir / "eval-checkpoints").iterdir()) == ["ckpt_000001.pt", "ckpt_000002.pt"]
+    assert [p.name for p in (run_dir / "checkpoints").glob("*.pt")] == ["ckpt_000002.pt"]
+    finished = evaluations.wait(show_progress=False)
+    assert [e["state"] for e in finished] == ["done", "done"]
+    assert [e["result"]["summary"][0]["label"] for e in finished] == ["iter-1", "iter-2"]
+    assert finished[0]["spec"]["origin"]["iteration"] == 1
+
+    service.stop_service()  # a missing service costs a warning, never the training
+    evaluations(trainer, run_dir / "checkpoints" / "ckpt_000002.pt")
+    assert "not submitted" in capsys.readouterr().err and evaluations.submitted == expected
