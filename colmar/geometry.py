@@ -9,6 +9,7 @@ optical frame is OpenCV's (x right, y down, z forward), and an extrinsic is the
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -105,12 +106,17 @@ class PinholeCamera:
         return 2.0 * np.arctan(0.5 * self.height / self.focal)
 
     def pixel_rays(self) -> np.ndarray:
-        """(H, W, 3) camera-frame rays K^-1 [u+0.5, v+0.5, 1]; scaling by z-depth gives points."""
-        u = np.arange(self.width) + 0.5
-        v = np.arange(self.height) + 0.5
-        uu, vv = np.meshgrid(u, v)
-        f = self.focal
-        return np.stack([(uu - 0.5 * self.width) / f, (vv - 0.5 * self.height) / f, np.ones_like(uu)], axis=-1)
+        """(H, W, 3) camera-frame rays K^-1 [u+0.5, v+0.5, 1]; scaling by z-depth gives points. Read-only:
+        one array per camera shape, shared, because every rendered frame asks for it."""
+        return _pixel_rays(self.width, self.height, self.focal)
+
+
+@lru_cache(maxsize=16)
+def _pixel_rays(width: int, height: int, focal: float) -> np.ndarray:
+    uu, vv = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    rays = np.stack([(uu - 0.5 * width) / focal, (vv - 0.5 * height) / focal, np.ones_like(uu)], axis=-1)
+    rays.setflags(write=False)
+    return rays
 
 
 def backproject(depth: np.ndarray, camera: PinholeCamera, extrinsic: np.ndarray) -> np.ndarray:
