@@ -260,8 +260,13 @@ def test_test_views_are_deterministic_and_face_surfaces(room_scene):
     assert room_scene.in_flight_volume(centers).all()
     views = testviews.render_test_views(room_scene, camera, count=3, seed=0)
     assert views[0][0].dtype == np.uint8 and views[0][0].shape == (24, 32, 3)
-    masks = testviews.observed_masks(views, np.zeros((0, 3)))
-    assert masks.shape == (3, 24, 32) and not masks.any()
+    assert not testviews.observed_masks(views, []).any()
+    masks = testviews.observed_masks(views, views)  # a view sees all its own surface pixels, and only those
+    assert masks.shape == (3, 24, 32)
+    np.testing.assert_array_equal(masks, np.stack([view[1] > 0 for view in views]))
+    behind = [(rgb, depth, np.diag([-1.0, 1.0, -1.0, 1.0]) @ extrinsic, camera)  # turned around in place
+              for rgb, depth, extrinsic, camera in views[:1]]
+    assert not testviews.observed_masks(views[:1], behind).any()
 
 
 # ---------------------------------------------------------------------------- tiny fit

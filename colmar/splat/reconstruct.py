@@ -61,8 +61,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     scene = SceneSource(**meta["scene"]).load(SceneParams(agent_radius=env_config["agent_radius"],
                                                           cell_size=env_config["map"]["cell_size"]))
     test = render_test_views(scene, views[0][3], TEST_VIEW_COUNT, seed=0)
-    observed = np.concatenate([points, *(_surface(view) for view in views)]) if len(points) else points
-    metrics = evaluate_views(params, test, observed_masks(test, observed), backend=backend)
+    metrics = evaluate_views(params, test, observed_masks(test, views), backend=backend)
     save_ply(params, out / "gaussians.ply")
     rendered, _, _ = render_gaussians(params, np.stack([view[2] for view in test]), test[0][3], backend=backend)
     _save_comparison(out / "test_views.png", rendered, test)
@@ -72,13 +71,6 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
               "seconds": round(time.perf_counter() - started, 1)}
     (out / "metrics.json").write_text(json.dumps({**result, "fit": _plain(stats)}, indent=2) + "\n")
     return result
-
-
-def _surface(view) -> np.ndarray:
-    from colmar.geometry import backproject
-
-    rgb, depth, extrinsic, camera = view
-    return backproject(depth, camera, extrinsic)[::7]  # a thinned cloud of what this view saw
 
 
 def _plain(stats: dict) -> dict:

@@ -4,12 +4,17 @@ The views depend only on the scene (its flight volume and mesh) and a seed, neve
 policy: seeded positions in the flight volume with seeded yaw and a small pitch, kept when
 the rendered depth is at least MIN_VALID valid and its median at least MIN_MEDIAN_DEPTH,
 i.e. the camera faces surfaces from some distance.
+
+PSNR is reported over all pixels and over the pixels the episode observed
+(`observed_masks`): those whose GT surface point one of the episode's RGB-D views saw
+(a depth-consistent projection). A pixel within 10 cm of an observed point is not enough:
+that marked unseen walls next to seen corners as observed (living-room, frontier, N=2:
+one test view 93 % "observed", 89 % seen).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from colmar.errors import SceneError
 from colmar.geometry import PinholeCamera, backproject, extrinsic_matrices
@@ -61,18 +66,39 @@ def render_test_views(scene, camera: PinholeCamera, count: int = 8, seed: int = 
     return [(rgb[i], depth[i], extrinsics[i], camera) for i in range(len(extrinsics))]
 
 
-def observed_masks(views, observed_points: np.ndarray, radius: float = 0.1) -> np.ndarray:
-    """(V, H, W) bool: GT pixels whose back-projected surface point lies within `radius` of an
-    observed point (e.g. the episode's back-projected RGB-D or its TSDF cloud)."""
+def observed_masks(views, episode_views, depth_tolerance: float = 0.05, min_tolerance: float = 0.02) -> np.ndarray:
+    """(V, H, W) bool: GT pixels of `views` whose surface point some episode view saw.
+
+    A pixel's GT surface point counts as seen by an episode view (rgb, depth, extrinsic, camera)
+    when it projects inside that view, in front of it, onto a valid depth that agrees within
+    max(min_tolerance, depth_tolerance x depth) metres (the slack of one pixel on a surface seen
+    at up to ~80 degrees). GT pixels without a surface (depth 0) are never observed.
+    """
     masks = []
-    tree = cKDTree(np.asarray(observed_points, dtype=np.float64).reshape(-1, 3)) if len(observed_points) else None
     for _, depth, extrinsic, camera in views:
         depth = np.asarray(depth)
-        mask = np.zeros(depth.shape, dtype=bool)
         valid = depth > 0
-        if tree is not None and valid.any():
-            points = backproject(depth, camera, np.asarray(extrinsic, dtype=np.float64))
-            distance, _ = tree.query(points, k=1, distance_upper_bound=radius)
-            mask[valid] = np.isfinite(distance)
+        points = backproject(depth, camera, np.asarray(extrinsic, dtype=np.float64))
+        seen = np.zeros(len(points), dtype=bool)
+        for _, seen_depth, seen_extrinsic, seen_camera in episode_views:
+            seen |= _seen_by(points, np.asarray(seen_depth), np.asarray(seen_extrinsic, dtype=np.float64),
+                             seen_camera, depth_tolerance, min_tolerance)
+        mask = np.zeros(depth.shape, dtype=bool)
+        mask[valid] = seen
         masks.append(mask)
     return np.asarray(masks)
+
+
+def _seen_by(points: np.ndarray, depth: np.ndarray, extrinsic: np.ndarray, camera: PinholeCamera,
+             depth_tolerance: float, min_tolerance: float) -> np.ndarray:
+    """(M,) bool: world `points` that this depth view saw (see `observed_masks`)."""
+    local = points @ extrinsic[:3, :3].T + extrinsic[:3, 3]
+    z = local[:, 2]
+    ahead = z > 1e-6
+    z_safe = np.where(ahead, z, 1.0)
+    u = np.floor(camera.focal * local[:, 0] / z_safe + 0.5 * camera.width).astype(np.int64)
+    v = np.floor(camera.focal * local[:, 1] / z_safe + 0.5 * camera.height).astype(np.int64)
+    inside = ahead & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)
+    seen_depth = np.zeros(len(points))
+    seen_depth[inside] = depth[v[inside], u[inside]]
+    return inside & (seen_depth > 0) & (np.abs(seen_depth - z) <= np.maximum(min_tolerance, depth_tolerance * z))
