@@ -29,6 +29,8 @@ examples:
   colmar train --resume runs/20261213-101500
   colmar evaluate --methods random,greedy,frontier,ckpt:runs/x/checkpoints/ckpt_000100.pt@colmar \
       --scenes procedural-eval:4 --agents 1,2,4 --budget 100 --seeds 3 --out eval-out
+  colmar service start --dir eval-service                (on a `ray start --head` cluster)
+  colmar service submit --methods frontier --scenes procedural-eval:2 --reconstruct --wait
   colmar bench env --scene ../shared/scenes/living-room.ply --up-axis y --json
   colmar demo --out demo-output
 """
