@@ -27,7 +27,7 @@ examples:
   colmar train --config configs/local.yaml ppo.lr=3e-4        (2 Ray workers on this machine)
   colmar train --config configs/ci.yaml --workers 0           (one process, for debugging)
   colmar train --resume runs/20261213-101500
-  colmar evaluate --methods random,greedy,frontier,ckpt:runs/x/checkpoints/ckpt_000100.pt@colmar \
+  colmar evaluate --methods random,greedy,frontier,ckpt:runs/x/checkpoints/ckpt_000100.pt@colmar \\
       --scenes procedural-eval:4 --agents 1,2,4 --budget 100 --seeds 3 --out eval-out
   colmar service start --dir eval-service                (on a `ray start --head` cluster)
   colmar service submit --methods frontier --scenes procedural-eval:2 --reconstruct --wait
