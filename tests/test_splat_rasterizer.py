@@ -195,6 +195,21 @@ def test_spherical_harmonics_degree_zero_matches_plain_colors():
     rasterization(*scene[:4], sh, scene[5], scene[6], 32, 24, sh_degree=1)  # degree 1 runs on CPU
 
 
+def test_culled_gaussians_are_zero_in_info_and_get_no_gradient():
+    scene = benchmark_scene(400, 32, 24, seed=8, dtype=torch.float64)
+    means = scene[0].clone()
+    means[::2, 2] *= -1.0  # every other Gaussian behind the camera
+    leaves = [t.clone().requires_grad_(True) for t in (means,) + scene[1:5]]
+    colors, alphas, info = rasterization(*leaves, scene[5], scene[6], 32, 24, render_mode="RGB+ED")
+    (colors.sum() + alphas.sum()).backward()
+    assert info["radii"].shape == (1, 400, 2) and not (info["radii"][0, ::2] > 0).any()
+    assert (info["means2d"][0, ::2] == 0).all() and (info["means2d"].grad[0, ::2] == 0).all()
+    assert all((leaf.grad[::2] == 0).all() for leaf in leaves) and leaves[0].grad[1::2].abs().sum() > 0
+    front, front_alphas, _ = rasterization(*(t[1::2] for t in leaves), scene[5], scene[6], 32, 24,
+                                           render_mode="RGB+ED")
+    assert torch.equal(colors, front) and torch.equal(alphas, front_alphas)
+
+
 def test_multiple_cameras_render_independently():
     scene = benchmark_scene(500, 32, 24, seed=6)
     shifted = scene[5].clone()

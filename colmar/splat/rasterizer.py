@@ -14,7 +14,10 @@ rasterizer written in torch that follows gsplat's conventions:
   Gaussian that would take the transmittance to <= 1e-4 (gsplat's exclusive rule);
 * "ED" = accumulated depth / alpha (alpha clamped at 1e-10), as gsplat does.
 
-The CPU path works on sparse (Gaussian, pixel) pairs instead of padded tiles: each
+The CPU path first projects every Gaussian without autograd and keeps those some camera
+does not cull; only these are projected (and shaded) again with autograd, and info's
+per-Gaussian tensors are scattered back to gsplat's (C, N) layout (zeros where culled).
+It then works on sparse (Gaussian, pixel) pairs instead of padded tiles: each
 Gaussian emits, row by row, the pixel span of its alpha >= 1/255 ellipse (clipped to its
 bounding box and the image). Pairs are generated in depth order and grouped per pixel
 with one stable radix sort on the pixel index, so every pixel's list stays depth sorted;
@@ -309,21 +312,36 @@ class _Composite(torch.autograd.Function):
         return (g_mx, g_my, g_ca, g_cb, g_cc, g_opac, g_feats) + (None,) * 5
 
 
+def _expand(values: Tensor, kept: Tensor, n: int) -> Tensor:
+    """(C, K, ...) values of the `kept` Gaussians -> (C, n, ...), zeros elsewhere (differentiable)."""
+    return values.new_zeros((values.shape[0], n) + values.shape[2:]).index_copy(1, kept, values)
+
+
 def _rasterize_cpu(means, quats, scales, opacities, colors, viewmats, Ks, width, height, near_plane, far_plane,
                    sh_degree, render_mode, backgrounds, eps2d, tile_size):
-    C = viewmats.shape[0]
-    proj, feats, opac, backgrounds = _prepare(means, quats, scales, opacities, colors, viewmats, Ks, width,
-                                              height, near_plane, far_plane, sh_degree, render_mode,
-                                              backgrounds, eps2d)
+    C, N = viewmats.shape[0], means.shape[0]
+    # Autograd sees only the Gaussians that some camera keeps: indoors most are behind or
+    # beside the camera, and the projection's backward would cost as much as the culled ones.
+    with torch.no_grad():
+        radii = project_gaussians(means, quats, scales, opacities, viewmats, Ks, width, height, eps2d, near_plane,
+                                  far_plane)["radii"]
+    kept = torch.nonzero((radii > 0).all(-1).any(0)).squeeze(1)
+    per_camera_colors = colors.dim() == (3 if sh_degree is None else 4)
+    proj, feats, opac, backgrounds = _prepare(
+        means[kept], quats[kept], scales[kept], opacities[..., kept], colors[:, kept] if per_camera_colors else
+        colors[kept], viewmats, Ks, width, height, near_plane, far_plane, sh_degree, render_mode, backgrounds, eps2d)
     pg, pix = _build_pairs(proj, opac, width, height)
     D = feats.shape[-1]
     n_pixels = C * height * width
-    m2, con = proj["means2d"].reshape(-1, 2), proj["conics"].reshape(-1, 3)
+    full = {key: _expand(value, kept, N) for key, value in proj.items()}  # gsplat's (C, N) layout, for info
+    # the composite reads means2d back from the (C, N) tensor, so that info["means2d"].grad is filled
+    m2 = full["means2d"].index_select(1, kept).reshape(-1, 2)
+    con = proj["conics"].reshape(-1, 3)
     render, acc = _Composite.apply(m2[:, 0], m2[:, 1], con[:, 0], con[:, 1], con[:, 2], opac.reshape(-1),
                                    feats.reshape(-1, D), pg, pix, width, height, n_pixels)
     render = render.reshape(C, height, width, D)
     alphas = acc.reshape(C, height, width, 1)
-    info = _info(proj, width, height, tile_size, C, opac)
+    info = _info(full, width, height, tile_size, C, _expand(opac, kept, N))
     info["n_pairs"] = int(pg.numel())
     return _finish(render, alphas, backgrounds, render_mode), alphas, info
 
