@@ -328,3 +328,12 @@ def test_tiny_fit_improves_held_out_psnr(room_scene):
 def test_fit_default_init_64x48(room_scene):
     """Default 10 cm init at 64x48 (LPIPS defined), 300 iterations."""
     _tiny_fit(room_scene, 64, 48, 24, iterations=300, refine_every=50)
+
+
+def test_fit_stops_after_max_seconds(room_scene):
+    from colmar.splat.fit import SplatFitConfig, fit_gaussians
+
+    train = _box_views(room_scene, PinholeCamera(32, 24, 90.0), 4, seed=3)
+    _, stats = fit_gaussians(train, config=SplatFitConfig(iterations=100_000, max_seconds=0.5, init_voxel=0.3),
+                             backend="cpu")
+    assert 0 < stats["iterations"] < 100_000 and stats["seconds"] < 30

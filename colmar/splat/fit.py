@@ -8,10 +8,13 @@ gsplat style, small and functional:
 
 A view is (rgb uint8 HxWx3, depth float32 HxW 0=invalid, extrinsic 4x4 world->camera, camera).
 Loss: (1 - λ) L1 + λ (1 - SSIM) with λ = 0.2, plus `depth_weight` x L1 of the expected
-depth on valid GT pixels (metres). Adam per parameter with gsplat simple_trainer's
-learning rates (means x scene_scale, decayed 100x over the run), densify/prune by gsplat's
-DefaultStrategy (pure torch), a hard cap on the Gaussian count, SH degree raised every
-`sh_degree_interval` steps.
+depth on valid GT pixels (metres). Adam per parameter (means x scene_scale, decayed 100x
+over the run), densify/prune by gsplat's DefaultStrategy (pure torch), a hard cap on the
+Gaussian count, SH degree raised every `sh_degree_interval` steps.
+
+The defaults are tuned for the episodes' views (128x96, point-sampled: one ray per pixel
+centre, vertex colours) and a few thousand steps, not gsplat's 30k steps at ~1000 px;
+measured on living-room (frontier, N=2), docs/bench/splat_fit.txt.
 """
 
 from __future__ import annotations
@@ -32,24 +35,34 @@ from colmar.splat.model import activated, init_params, params_sh_degree, points_
 @dataclass(frozen=True)
 class SplatFitConfig:
     iterations: int = 3000
+    # stop early after this many seconds of fitting (None: run all `iterations`); the
+    # schedules stay those of `iterations`
+    max_seconds: float | None = None
     batch_size: int = 1
     ssim_lambda: float = 0.2
-    depth_weight: float = 0.2
+    # depth supervision keeps the Gaussians on the surfaces, which is what held-out views
+    # need (0.2 -> 1.0: +0.3 dB on held-out views)
+    depth_weight: float = 1.0
     max_gaussians: int = 40_000
     init_voxel: float = 0.1
     init_max: int = 25_000
-    init_opacity: float = 0.1
-    sh_degree: int = 3
+    init_opacity: float = 0.5
+    # diffuse (vertex-coloured) scenes: view-dependent bands only fit noise, and cost time
+    sh_degree: int = 0
     sh_degree_interval: int | None = None  # None: iterations // 10
+    # gsplat's 0.3 px^2 blurs every Gaussian to >= 0.55 px: most of the edge error of
+    # point-sampled 128x96 views (0.3 -> 0.01: +1.7 dB on held-out views)
+    eps2d: float = 0.01
     seed: int = 0
-    # learning rates (gsplat simple_trainer); means is multiplied by scene_scale
-    lr_means: float = 1.6e-4
+    # learning rates; means is multiplied by scene_scale. gsplat simple_trainer's rates are
+    # for 30k steps; in 3k, scales, opacities and colours must move faster (+0.7 dB)
+    lr_means: float = 4e-4
     lr_means_final_factor: float = 0.01
-    lr_scales: float = 5e-3
+    lr_scales: float = 2e-2
     lr_quats: float = 1e-3
-    lr_opacities: float = 5e-2
-    lr_sh0: float = 2.5e-3
-    lr_shN: float = 2.5e-3 / 20
+    lr_opacities: float = 1e-1
+    lr_sh0: float = 1.25e-2
+    lr_shN: float = 1.25e-2 / 20
     scene_scale: float | None = None  # None: from the cameras and the initial cloud
     # densification (gsplat DefaultStrategy); None = derived from `iterations`
     densify: bool = True
@@ -103,27 +116,28 @@ def _views_to_tensors(extrinsics, cameras, device="cpu") -> tuple[torch.Tensor, 
 
 
 def rasterize(params, viewmats: torch.Tensor, Ks: torch.Tensor, width: int, height: int, sh_degree: int,
-              backend: str = "auto", render_mode: str = "RGB+ED"):
+              backend: str = "auto", render_mode: str = "RGB+ED", eps2d: float = SplatFitConfig.eps2d):
     """One differentiable render of `params` on black: (colors (C,H,W,D), alphas (C,H,W,1), info)."""
     inputs = activated(params)
     colors = inputs["colors"][:, : (sh_degree + 1) ** 2]
     return _rasterization()(
         inputs["means"], inputs["quats"], inputs["scales"], inputs["opacities"], colors,
         viewmats, Ks, width, height, sh_degree=sh_degree, render_mode=render_mode,
-        backgrounds=None, backend=backend, packed=False)
+        backgrounds=None, eps2d=eps2d, backend=backend, packed=False)
 
 
 @torch.no_grad()
 def render_gaussians(params, extrinsics, camera: PinholeCamera, backend: str = "auto", sh_degree: int | None = None,
-                     batch: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """RGB (C,H,W,3) float32 in [0,1] (black background), expected depth (C,H,W) float32 and alpha (C,H,W)."""
+                     batch: int = 4, eps2d: float = SplatFitConfig.eps2d) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """RGB (C,H,W,3) float32 in [0,1] (black background), expected depth (C,H,W) float32 and alpha (C,H,W).
+    Render with the `eps2d` the Gaussians were fitted with."""
     extrinsics = np.asarray(extrinsics, dtype=np.float64).reshape(-1, 4, 4)
     degree = params_sh_degree(params) if sh_degree is None else sh_degree
     rgbs, depths, alphas = [], [], []
     for start in range(0, len(extrinsics), batch):
         chunk = extrinsics[start:start + batch]
         viewmats, Ks = _views_to_tensors(chunk, [camera] * len(chunk), params["means"].device)
-        colors, alpha, _ = rasterize(params, viewmats, Ks, camera.width, camera.height, degree, backend)
+        colors, alpha, _ = rasterize(params, viewmats, Ks, camera.width, camera.height, degree, backend, eps2d=eps2d)
         rgbs.append(colors[..., :3].clamp(0, 1).cpu().numpy())
         depths.append(torch.nan_to_num(colors[..., 3]).cpu().numpy())
         alphas.append(alpha[..., 0].cpu().numpy())
@@ -134,7 +148,8 @@ def render_gaussians(params, extrinsics, camera: PinholeCamera, backend: str = "
             np.concatenate(alphas).astype(np.float32))
 
 
-def evaluate_views(params, views, observed_masks=None, backend: str = "auto") -> dict[str, float]:
+def evaluate_views(params, views, observed_masks=None, backend: str = "auto",
+                   eps2d: float = SplatFitConfig.eps2d) -> dict[str, float]:
     """Metrics of `params` rendered at `views` (all with the same camera) against their GT RGB-D.
 
     `observed_masks` (V, H, W) bool (e.g. `testviews.observed_masks`) gives psnr_observed
@@ -145,7 +160,8 @@ def evaluate_views(params, views, observed_masks=None, backend: str = "auto") ->
     camera = views[0][3]
     if any(view[3] != camera for view in views):
         raise ValueError("evaluate_views: all views must share one camera")
-    rgb, depth, _ = render_gaussians(params, np.stack([view[2] for view in views]), camera, backend=backend)
+    rgb, depth, _ = render_gaussians(params, np.stack([view[2] for view in views]), camera, backend=backend,
+                                     eps2d=eps2d)
     gt_rgb = np.stack([view[0] for view in views])
     gt_depth = np.stack([view[1] for view in views]).astype(np.float32)
     return splat_metrics.image_metrics(rgb, gt_rgb, depth, gt_depth, observed_masks)
@@ -272,10 +288,15 @@ def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitCon
              "device": str(device), "losses": [], "capped": 0}
     batch = min(config.batch_size, len(views))
     start = time.perf_counter()
+    steps = 0
     for step in range(config.iterations):
+        if config.max_seconds is not None and time.perf_counter() - start > config.max_seconds:
+            break
+        steps = step + 1
         sh_degree = min(step // resolved["sh_degree_interval"], config.sh_degree)
         ids = torch.randperm(len(views), generator=generator)[:batch].to(device)
-        colors, alphas, info = rasterize(params, viewmats_all[ids], Ks_all[ids], width, height, sh_degree, backend)
+        colors, alphas, info = rasterize(params, viewmats_all[ids], Ks_all[ids], width, height, sh_degree, backend,
+                                         eps2d=config.eps2d)
         if strategy is not None:
             strategy.step_pre_backward(params, optimizers, state, step, info)
         rgb = colors[..., :3]
@@ -307,7 +328,7 @@ def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitCon
             stats["losses"].append(record)
             if progress is not None:
                 progress(step, record)
-    stats.update({"iterations": config.iterations, "gaussians": len(params["means"]),
+    stats.update({"iterations": steps, "gaussians": len(params["means"]),
                   "seconds": time.perf_counter() - start, "sh_degree": config.sh_degree,
                   "config": resolved})
     return params, stats

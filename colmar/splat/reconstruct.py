@@ -44,7 +44,9 @@ def _save_comparison(path: Path, rendered: np.ndarray, views: list) -> None:
 
 
 def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "auto", iterations: int = 3000,
-                        progress=None) -> dict:
+                        progress=None, max_seconds: float | None = None) -> dict:
+    """Fit, score and write `out`; returns the metrics (JSON keys of `colmar reconstruct --json`).
+    `max_seconds` stops the fit early (its "iterations" is then the steps run)."""
     from colmar.scenes.scene import SceneParams
     from colmar.scenes.spec import SceneSource
     from colmar.splat.export import save_ply
@@ -55,18 +57,20 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     meta, views, points, colors = load_episode(episode)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    config = SplatFitConfig(iterations=iterations, max_seconds=max_seconds)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
-                                  SplatFitConfig(iterations=iterations), backend=backend, progress=progress)
+                                  config, backend=backend, progress=progress)
     env_config = meta["env_config"]
     scene = SceneSource(**meta["scene"]).load(SceneParams(agent_radius=env_config["agent_radius"],
                                                           cell_size=env_config["map"]["cell_size"]))
     test = render_test_views(scene, views[0][3], TEST_VIEW_COUNT, seed=0)
-    metrics = evaluate_views(params, test, observed_masks(test, views), backend=backend)
+    metrics = evaluate_views(params, test, observed_masks(test, views), backend=backend, eps2d=config.eps2d)
     save_ply(params, out / "gaussians.ply")
-    rendered, _, _ = render_gaussians(params, np.stack([view[2] for view in test]), test[0][3], backend=backend)
+    rendered, _, _ = render_gaussians(params, np.stack([view[2] for view in test]), test[0][3], backend=backend,
+                                      eps2d=config.eps2d)
     _save_comparison(out / "test_views.png", rendered, test)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
-              "gaussians": int(len(params["means"])), "views": len(views), "iterations": iterations,
+              "gaussians": int(len(params["means"])), "views": len(views), "iterations": stats["iterations"],
               "episode_coverage": meta["metrics"].get("coverage"), "scene": scene.name,
               "seconds": round(time.perf_counter() - started, 1)}
     (out / "metrics.json").write_text(json.dumps({**result, "fit": _plain(stats)}, indent=2) + "\n")
