@@ -57,7 +57,7 @@ def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
 
 
 def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict[str, float]:
-    """Flat W&B keys: `<label>/N2_T100/coverage_mean`, `<label>/psnr`, ..."""
+    """Flat W&B keys: `<label>/N2_T100/coverage_mean`, `<label>/3dgs/psnr`, ..."""
     from colmar.baselines import method_label
     from colmar.eval.protocol import METRICS
 
