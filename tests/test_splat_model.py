@@ -317,7 +317,7 @@ def test_tiny_fit_improves_held_out_psnr(room_scene):
     train, points, colors, config = _tiny_fit(room_scene, 32, 24, 20, min_gain_db=2.5, check_ssim=False,
                                               iterations=150, init_voxel=0.3, max_gaussians=2500, refine_every=25)
     # deterministic for a seed, densification included
-    short = replace(config, iterations=12, refine_start_iter=3, refine_every=4)
+    short = replace(config, iterations=12, refine_start_iter=3, refine_stop_iter=12, refine_every=4)
     a, stats_a = fit_gaussians(train, points, colors, short, backend="cpu")
     b, _ = fit_gaussians(train, points, colors, short, backend="cpu")
     assert stats_a["gaussians"] > stats_a["initial_gaussians"]

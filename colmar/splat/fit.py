@@ -38,6 +38,10 @@ class SplatFitConfig:
     # stop early after this many seconds of fitting (None: run all `iterations`); the
     # schedules stay those of `iterations`
     max_seconds: float | None = None
+    # torch intra-op threads of a CPU fit (None: torch's setting). On the shared 2-core machine
+    # two threads take 78 ms a step with the other core idle but 414 ms with another job on it
+    # (they wait on each other); one thread takes 98 / 105 ms
+    threads: int | None = 1
     batch_size: int = 1
     ssim_lambda: float = 0.2
     # depth supervision keeps the Gaussians on the surfaces, which is what held-out views
@@ -67,7 +71,10 @@ class SplatFitConfig:
     # densification (gsplat DefaultStrategy); None = derived from `iterations`
     densify: bool = True
     refine_start_iter: int | None = None  # iterations // 10
-    refine_stop_iter: int | None = None  # iterations * 2 // 3
+    # iterations // 4 (gsplat: 2/3): the budget is reached by then, and each later refinement
+    # (grow, then cut back to the budget) cost held-out PSNR that the steps after it did not win
+    # back (3k steps: stop at 2000 / 1000 / 750 -> 20.5 / 21.1 / 21.3 dB)
+    refine_stop_iter: int | None = None
     refine_every: int = 100
     # iterations // 3. gsplat 1.5.3 never resets opacities (its test `step % reset_every == 0 & step > 0`
     # is always false), so in effect this only starts the pruning of too-big Gaussians.
@@ -87,7 +94,7 @@ class SplatFitConfig:
         n = self.iterations
         values["sh_degree_interval"] = self.sh_degree_interval or max(1, n // 10)
         values["refine_start_iter"] = self.refine_start_iter if self.refine_start_iter is not None else n // 10
-        values["refine_stop_iter"] = self.refine_stop_iter if self.refine_stop_iter is not None else (2 * n) // 3
+        values["refine_stop_iter"] = self.refine_stop_iter if self.refine_stop_iter is not None else n // 4
         values["reset_every"] = self.reset_every if self.reset_every is not None else max(1, n // 3)
         return values
 
@@ -247,6 +254,16 @@ def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitCon
     `TSDFMap.extract_point_cloud()`); None back-projects the views' RGB-D. `progress`, if
     given, is called as progress(step, stats) every `config.log_every` steps.
     """
+    previous_threads = torch.get_num_threads()
+    if config.threads and fit_device(backend).type == "cpu":
+        torch.set_num_threads(config.threads)
+    try:
+        return _fit_gaussians(views, init_points, init_colors, config, backend, progress)
+    finally:
+        torch.set_num_threads(previous_threads)
+
+
+def _fit_gaussians(views, init_points, init_colors, config: SplatFitConfig, backend: str, progress):
     if not views:
         raise ValueError("fit_gaussians needs at least one view")
     resolved = config.resolved()
