@@ -14,10 +14,10 @@ rasterizer written in torch that follows gsplat's conventions:
   Gaussian that would take the transmittance to <= 1e-4 (gsplat's exclusive rule);
 * "ED" = accumulated depth / alpha (alpha clamped at 1e-10), as gsplat does.
 
-The CPU path first projects every Gaussian without autograd and keeps those some camera
-does not cull; only these are projected (and shaded) again with autograd, and info's
-per-Gaussian tensors are scattered back to gsplat's (C, N) layout (zeros where culled).
-It then works on sparse (Gaussian, pixel) pairs instead of padded tiles: each
+With autograd on, the CPU path first projects every Gaussian without it, then projects and
+shades with autograd only those some camera keeps; info's per-Gaussian tensors are
+scattered back to gsplat's (C, N) layout (zeros where culled). It works on sparse
+(Gaussian, pixel) pairs instead of padded tiles: each
 Gaussian emits, row by row, the pixel span of its alpha >= 1/255 ellipse (clipped to its
 bounding box and the image). Pairs are generated in depth order and grouped per pixel
 with one stable radix sort on the pixel index, so every pixel's list stays depth sorted;
@@ -321,15 +321,20 @@ def _rasterize_cpu(means, quats, scales, opacities, colors, viewmats, Ks, width,
                    sh_degree, render_mode, backgrounds, eps2d, tile_size):
     C, N = viewmats.shape[0], means.shape[0]
     # Autograd sees only the Gaussians that some camera keeps: indoors most are behind or
-    # beside the camera, and the projection's backward would cost as much as the culled ones.
-    with torch.no_grad():
-        radii = project_gaussians(means, quats, scales, opacities, viewmats, Ks, width, height, eps2d, near_plane,
-                                  far_plane)["radii"]
-    kept = torch.nonzero((radii > 0).all(-1).any(0)).squeeze(1)
+    # beside the camera, and the projection's backward would cost as much as the culled ones
+    # (index_select: its backward is an index_add, advanced indexing's a slower index_put).
+    if torch.is_grad_enabled():
+        with torch.no_grad():
+            radii = project_gaussians(means, quats, scales, opacities, viewmats, Ks, width, height, eps2d,
+                                      near_plane, far_plane)["radii"]
+        kept = torch.nonzero((radii > 0).all(-1).any(0)).squeeze(1)
+    else:  # one projection is enough
+        kept = torch.arange(N, device=means.device)
     per_camera_colors = colors.dim() == (3 if sh_degree is None else 4)
     proj, feats, opac, backgrounds = _prepare(
-        means[kept], quats[kept], scales[kept], opacities[..., kept], colors[:, kept] if per_camera_colors else
-        colors[kept], viewmats, Ks, width, height, near_plane, far_plane, sh_degree, render_mode, backgrounds, eps2d)
+        means.index_select(0, kept), quats.index_select(0, kept), scales.index_select(0, kept),
+        opacities.index_select(-1, kept), colors.index_select(1 if per_camera_colors else 0, kept), viewmats, Ks,
+        width, height, near_plane, far_plane, sh_degree, render_mode, backgrounds, eps2d)
     pg, pix = _build_pairs(proj, opac, width, height)
     D = feats.shape[-1]
     n_pixels = C * height * width
