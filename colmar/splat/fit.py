@@ -71,9 +71,10 @@ class SplatFitConfig:
     # densification (gsplat DefaultStrategy); None = derived from `iterations`
     densify: bool = True
     refine_start_iter: int | None = None  # iterations // 10
-    # iterations // 4 (gsplat: 2/3): the budget is reached by then, and each later refinement
-    # (grow, then cut back to the budget) cost held-out PSNR that the steps after it did not win
-    # back (3k steps: stop at 2000 / 1000 / 750 -> 20.5 / 21.1 / 21.3 dB)
+    # iterations // 4 (gsplat: 2/3), but after the first refinement: the budget is reached by
+    # then, and each later refinement (grow, then cut back to the budget) cost held-out PSNR
+    # that the steps after it did not win back (3k steps: stop at 2000 / 1000 / 750 -> 20.5 /
+    # 21.1 / 21.3 dB); 300 steps with one refinement instead of none: +0.5 dB
     refine_stop_iter: int | None = None
     refine_every: int = 100
     # iterations // 3. gsplat 1.5.3 never resets opacities (its test `step % reset_every == 0 & step > 0`
@@ -94,7 +95,9 @@ class SplatFitConfig:
         n = self.iterations
         values["sh_degree_interval"] = self.sh_degree_interval or max(1, n // 10)
         values["refine_start_iter"] = self.refine_start_iter if self.refine_start_iter is not None else n // 10
-        values["refine_stop_iter"] = self.refine_stop_iter if self.refine_stop_iter is not None else n // 4
+        first_refinement = (values["refine_start_iter"] // self.refine_every + 1) * self.refine_every
+        values["refine_stop_iter"] = self.refine_stop_iter if self.refine_stop_iter is not None else \
+            max(n // 4, min(first_refinement + 1, n))
         values["reset_every"] = self.reset_every if self.reset_every is not None else max(1, n // 3)
         return values
 
