@@ -16,7 +16,6 @@
 from __future__ import annotations
 
 import json
-import re
 import time
 from pathlib import Path
 
@@ -25,19 +24,14 @@ from services.jobs import JobSpec
 PHOTOMETRIC = ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm")
 
 
-def method_folder(method: str) -> str:
-    from colmar.baselines import method_label
-
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", method_label(method) if method.startswith("ckpt:") else method)
-
-
 def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) -> dict:
+    from colmar.eval.protocol import method_file_name
     from colmar.rollout import run_episode
     from colmar.scenes.spec import parse_scene_specs
     from colmar.splat.reconstruct import reconstruct_episode
 
     source = parse_scene_specs(spec.scenes)[0]
-    name = method_folder(method)
+    name = method_file_name(method)
     episode, splat = job_dir / "episodes" / name, job_dir / "splats" / name
     run_episode(method, [source], env_config, spec.seeds[0], save_episode=episode, figures=episode)
     return reconstruct_episode(episode, splat, iterations=spec.splat_iterations)
@@ -76,10 +70,11 @@ def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict
 def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Path]:
     """W&B keys of the job's figures: coverage curves, and per fitted method its map progress and test views."""
     from colmar.baselines import method_label
+    from colmar.eval.protocol import method_file_name
 
     figures = {f"coverage/{path.stem}": path for path in sorted((job_dir / "eval" / "figures").glob("*.png"))}
     for method in reconstructions:
-        name, label = method_folder(method), method_label(method)
+        name, label = method_file_name(method), method_label(method)
         figures[f"{label}/map_progress"] = job_dir / "episodes" / name / "map_progress.png"
         figures[f"{label}/3dgs/test_views"] = job_dir / "splats" / name / "test_views.png"
     return figures

@@ -133,6 +133,12 @@ def _run_on_ray(episodes: list[Episode], base: EnvConfig, workers: int, done: Ca
             ray.shutdown()
 
 
+def method_file_name(method: str) -> str:
+    """A method as a file or folder name: a checkpoint by its label, unsafe characters as '_'."""
+    name = method_label(method) if method.startswith("ckpt:") else method
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
 def summarise(rows: list[dict], methods: Sequence[str]) -> list[dict]:
     """Mean and standard error of every metric per (method, N, T), over scenes x seeds; methods in given order."""
     groups: dict[tuple, list[dict]] = {}
@@ -317,8 +323,7 @@ def plot_curves(curves: list[dict], methods: Sequence[str], out_dir: Path) -> li
         ax.set(title=f"{method_label(method)}: coverage vs step", xlabel="step", ylabel="coverage % (observable)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-        name = method_label(method) if method.startswith("ckpt:") else method  # a checkpoint by its label
-        path = out_dir / f"coverage_{re.sub(r'[^A-Za-z0-9_.-]+', '_', name)}.png"
+        path = out_dir / f"coverage_{method_file_name(method)}.png"
         fig.tight_layout()
         fig.savefig(path, dpi=120)
         plt.close(fig)
