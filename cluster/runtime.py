@@ -40,15 +40,10 @@ class RolloutWorker:
         return {"node_id": context.get_node_id(), "pid": os.getpid()}
 
 
-def ensure_ray(address: str | None, num_cpus: float) -> None:
-    """Connect to `address` (or the cluster a Ray job runs in), else start Ray locally on loopback."""
-    connect(address, num_cpus)
-
-
 class RayWorkerPool:
     def __init__(self, config: ExperimentConfig, address: str | None = None):
         self.config = config
-        ensure_ray(address, config.train.workers * config.train.worker_cpus)
+        connect(address, config.train.workers * config.train.worker_cpus)
         plain = to_dict(config)
         self.workers = [RolloutWorker.options(num_cpus=config.train.worker_cpus, scheduling_strategy="SPREAD")
                         .remote(plain, index) for index in range(config.train.workers)]

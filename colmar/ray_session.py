@@ -12,13 +12,18 @@ import os
 NAMESPACE = "colmar"
 
 
+def joins_cluster(address: str | None) -> bool:
+    """Whether `connect(address)` joins an existing cluster rather than starting a private Ray."""
+    return bool(address or os.environ.get("RAY_ADDRESS"))  # `ray job submit` sets RAY_ADDRESS
+
+
 def connect(address: str | None = None, num_cpus: float = 1, log_to_driver: bool = True) -> bool:
     """Initialise Ray unless it already is; True when this call started a private local Ray."""
     import ray
 
     if ray.is_initialized():
         return False
-    if address or os.environ.get("RAY_ADDRESS"):
+    if joins_cluster(address):
         ray.init(address=address, namespace=NAMESPACE, log_to_driver=log_to_driver)
         return False
     os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")  # bind 127.0.0.1 only

@@ -25,8 +25,9 @@ def run_rollout_benchmark(args) -> int:
     import ray
     import torch
 
-    from cluster.runtime import RayWorkerPool, ensure_ray
+    from cluster.runtime import RayWorkerPool
     from colmar.config import load_config
+    from colmar.ray_session import connect
     from colmar.rl import Learner
     from colmar.train.config import ExperimentConfig
     from colmar.train.rollouts import build_policy
@@ -35,7 +36,7 @@ def run_rollout_benchmark(args) -> int:
     torch.set_num_threads(1)
     overrides = [f"ppo.rollout_steps={args.steps}", f"train.slots_per_worker={args.slots}",
                  f"env.num_agents={args.agents}", "env.budget=64", "scenes.train=procedural-train:4", *args.overrides]
-    ensure_ray(args.address, max(args.workers))
+    connect(args.address, max(args.workers))
     results, memory = {}, {}
     update_seconds = []
     for count in args.workers:

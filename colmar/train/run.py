@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
@@ -40,12 +39,11 @@ def make_evaluations(config: ExperimentConfig, run_dir: Path, address: str | Non
     """The trainer's evaluation hook (None when train.eval_every is 0); starts the service if none runs."""
     if not config.train.eval_every:
         return None
-    from colmar.ray_session import connect
+    from colmar.ray_session import connect, joins_cluster
     from services.submitter import TrainingEvaluations
 
-    private = not (address or os.environ.get("RAY_ADDRESS"))
     connect(address, max(1.0, config.train.workers * config.train.worker_cpus))
-    return TrainingEvaluations(config, run_dir, private_cluster=private)
+    return TrainingEvaluations(config, run_dir, private_cluster=not joins_cluster(address))
 
 
 def finish_evaluations(evaluations, show_progress: bool = True) -> list[dict]:
