@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from colmar.bench.common import machine_description, report
+from colmar.errors import ColmarError
 
 WARMUP_ITERATIONS = 2  # scene loading and first-cast allocations
 
@@ -33,6 +34,9 @@ def run_rollout_benchmark(args) -> int:
     from colmar.train.rollouts import build_policy
     from colmar.train.trainer import batch_from_fragments
 
+    if args.iterations <= WARMUP_ITERATIONS:
+        raise ColmarError(f"--iterations {args.iterations}: the first {WARMUP_ITERATIONS} are warm-up, "
+                          f"measure at least {WARMUP_ITERATIONS + 1}")
     torch.set_num_threads(1)
     overrides = [f"ppo.rollout_steps={args.steps}", f"train.slots_per_worker={args.slots}",
                  f"env.num_agents={args.agents}", "env.budget=64", "scenes.train=procedural-train:4", *args.overrides]
