@@ -102,7 +102,7 @@ def stop(args) -> int:
 def submit(args) -> int:
     from colmar.config import load_config, to_dict
     from colmar.env import EnvConfig
-    from services.evaluation import job, submit as submit_job, wait_for
+    from services.evaluation import submit as submit_job, wait_for
     from services.jobs import make_spec
 
     env = to_dict(load_config(EnvConfig, None, list(args.overrides)))
@@ -113,8 +113,8 @@ def submit(args) -> int:
     print(f"{answer['id']}: {'queued' if answer['new'] else 'already submitted (same id and spec)'}")
     if not args.wait:
         return 0
-    final = wait_for([answer["id"]], timeout_s=args.timeout)[0]
-    print(describe_job(job(final["id"])))
+    final = wait_for([answer["id"]], timeout_s=args.timeout)[0]  # the finished job, result included
+    print(describe_job(final))
     return 0 if final["state"] == "done" else 1
 
 
