@@ -323,7 +323,8 @@ def test_a_prepared_frame_fuses_as_integrate_does(gt):
     frame = by_frame.frame(depth, CAMERA, extrinsic)
     by_frame.integrate_frame(frame, color, CAMERA)
     blocks = by_integrate.integrate(depth, color, CAMERA, extrinsic)
-    np.testing.assert_array_equal(frame.blocks.numpy(), blocks.numpy())
+    # The same block set; Open3D's parallel hash map returns it in a thread-dependent order.
+    np.testing.assert_array_equal(np.unique(frame.blocks.numpy(), axis=0), np.unique(blocks.numpy(), axis=0))
     for with_color in (False, True):
         for a, b in zip(by_frame.render(CAMERA, extrinsic, blocks, with_color=with_color),
                         by_integrate.render(CAMERA, extrinsic, blocks, with_color=with_color)):
