@@ -184,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
     reconstruct.add_argument("--backend", default="auto", choices=("auto", "cpu", "gsplat"),
                              help="auto: gsplat on CUDA, else the CPU rasterizer")
     reconstruct.add_argument("--iterations", type=int, default=3000, help="optimisation steps (default 3000)")
+    reconstruct.add_argument("--max-seconds", type=float, default=None, metavar="S",
+                             help="stop the fit after S seconds whatever --iterations says (its JSON 'iterations' "
+                                  "is then the steps run)")
     reconstruct.add_argument("--json", action="store_true", help="last line: the metrics as one JSON object")
     reconstruct.set_defaults(handler=_reconstruct)
 
@@ -358,7 +361,8 @@ def _reconstruct(args) -> int:
     with Progress(transient=True) as progress:
         task = progress.add_task("fitting 3DGS", total=args.iterations)
         result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,
-                                     lambda step, stats: progress.update(task, completed=step))
+                                     lambda step, stats: progress.update(task, completed=step),
+                                     max_seconds=args.max_seconds)
     if args.json:
         print(json.dumps(result))
     else:

@@ -14,6 +14,10 @@ from colmar.geometry import PinholeCamera, extrinsic_matrices
 from colmar.metrics import coverage_curve_auc
 
 SAVED_VIEW_SIZE = (128, 96)  # RGB-D saved for 3DGS, beside the 64x64 policy view (DESIGN.md)
+# Colour of the saved views (and of the test views scored against them) is box-filtered over
+# 3x3 rays per pixel, as a real camera integrates its pixel; one ray per pixel aliases every
+# edge, which no 3DGS fit can reproduce from another view (living-room, 600 steps: +2.2 dB).
+SAVED_VIEW_SUPERSAMPLE = 3
 
 # A row depends only on (method, scene, config, seed): no timings, so reruns are identical.
 ROW_KEYS = ("method", "scene", "agents", "budget", "seed", "coverage", "coverage_all", "accuracy", "chamfer_cm",
@@ -36,7 +40,8 @@ class EpisodeRecorder:
         self.rgb, self.depth, self.poses, self.steps = [], [], [], []
 
     def record(self, env: ReconstructionEnv) -> None:
-        depth, rgb = env.scene.renderer.render(self.camera, extrinsic_matrices(env.poses))
+        depth, rgb = env.scene.renderer.render(self.camera, extrinsic_matrices(env.poses),
+                                               supersample=SAVED_VIEW_SUPERSAMPLE)
         self.rgb.append(rgb)
         self.depth.append(depth)
         self.poses.append(env.poses.copy())
@@ -52,7 +57,7 @@ class EpisodeRecorder:
         points, colors = self.env.team_map.tsdf.extract_point_cloud()
         np.savez_compressed(folder / "tsdf_points.npz", points=points, colors=colors)
         self.env.team_map.tsdf.extract_mesh().export(folder / "tsdf_mesh.ply")
-        meta = {"camera": dataclasses.asdict(self.camera), "scene": dataclasses.asdict(source), "metrics": row,
+        meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE, "scene": dataclasses.asdict(source), "metrics": row,
                 "env_config": dataclasses.asdict(self.env.config)}
         (folder / "episode.json").write_text(json.dumps(meta, indent=2) + "\n")
         return folder

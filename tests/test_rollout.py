@@ -29,6 +29,7 @@ def test_rollout_json_row_and_saved_episode(tmp_path, capsys):
         assert views["extrinsics"].shape == (14, 4, 4) and (views["depth"] > 0).mean() > 0.5
     meta = json.loads((out / "episode.json").read_text())
     assert meta["metrics"] == row and meta["camera"]["width"] == 128
+    assert meta["supersample"] == 3  # the test views of `colmar reconstruct` are rendered the same way
     with np.load(out / "tsdf_points.npz") as cloud:
         assert len(cloud["points"]) > 100
 
@@ -73,6 +74,10 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
 
     assert len(load_ply(out / "gaussians.ply")["means"]) == result["gaussians"]
     assert (out / "test_views.png").is_file()
+    # A time limit ends the fit early; "iterations" then counts the steps that ran.
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "timed"), "--iterations", "100000",
+                 "--max-seconds", "2", "--backend", "cpu", "--json"]) == 0
+    assert 0 < last_json_line(capsys.readouterr().out)["iterations"] < 100000
 
 
 def test_reconstruct_rejects_a_folder_that_is_not_an_episode(tmp_path, capsys):

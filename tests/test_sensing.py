@@ -76,3 +76,35 @@ def test_extrinsic_follows_design_conventions():
     looking_up = extrinsic_matrix(Pose(0, 0, 0, 0.0, np.deg2rad(30)))
     forward = looking_up[2, :3]
     assert forward[2] > 0  # positive pitch looks up
+
+
+def test_supersampled_colour_is_box_filtered_and_depth_stays_the_pixel_centres():
+    # A white triangle on black: its edges fall inside pixels, which one ray per pixel cannot show.
+    corners = np.array([[2.0, -1.3, -0.9], [2.0, 1.1, -0.4], [2.0, 0.2, 1.2]])
+    triangle = trimesh.Trimesh(vertices=corners, faces=[[0, 1, 2]], vertex_colors=[[255, 255, 255, 255]] * 3,
+                               process=False)
+    renderer = MeshRenderer(triangle.vertices, triangle.faces, triangle.visual.vertex_colors)
+    camera = PinholeCamera(40, 30, 90.0, 8.0)
+    extrinsic = extrinsic_matrix(Pose(0.0, 0.0, 0.0, 0.0))[None]
+    depth_1, rgb_1 = renderer.render(camera, extrinsic)
+    depth_3, rgb_3 = renderer.render(camera, extrinsic, supersample=3)
+    np.testing.assert_array_equal(depth_3, depth_1)
+    grey = rgb_3[0, ..., 0].astype(float) / 255.0
+    assert set(np.unique(rgb_1)) == {0, 255}
+    edge = (grey > 0) & (grey < 1)
+    assert edge.sum() > 30  # the triangle's outline
+    assert (rgb_3[0][~edge] == rgb_1[0][~edge]).all()  # within the triangle and outside it nothing changes
+    # Covered area in pixels: the projected triangle (a pinhole keeps it a triangle), by the shoelace formula.
+    local = corners @ extrinsic[0, :3, :3].T + extrinsic[0, :3, 3]
+    uv = camera.focal * local[:, :2] / local[:, 2:] + [0.5 * camera.width, 0.5 * camera.height]
+    (du1, dv1), (du2, dv2) = uv[1] - uv[0], uv[2] - uv[0]
+    area = 0.5 * abs(du1 * dv2 - dv1 * du2)
+    assert abs(grey.sum() - area) < 0.01 * area
+    assert abs(grey.sum() - area) < abs(rgb_1[0, ..., 0].sum() / 255.0 - area)
+
+
+def test_supersample_must_be_odd():
+    mesh = box_room()
+    renderer = MeshRenderer(mesh.vertices, mesh.faces, mesh.visual.vertex_colors)
+    with np.testing.assert_raises_regex(ValueError, "odd positive integer"):
+        renderer.render(PinholeCamera(8, 8), extrinsic_matrix(Pose(0.0, 0.0, 1.5, 0.0))[None], supersample=2)

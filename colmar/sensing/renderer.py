@@ -6,6 +6,8 @@ Open3D parallelises internally; per-camera calls would pay the dispatch cost N t
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import open3d as o3d
 
@@ -35,8 +37,15 @@ class MeshRenderer:
         origins = np.broadcast_to(centers[:, None, None, :], directions.shape)
         return np.concatenate([origins, directions], axis=-1).astype(np.float32)
 
-    def render(self, camera: PinholeCamera, extrinsics: np.ndarray, with_color: bool = True):
-        """Depth (N, H, W) float32 and, if asked, RGB (N, H, W, 3) uint8; black where nothing is hit."""
+    def render(self, camera: PinholeCamera, extrinsics: np.ndarray, with_color: bool = True, supersample: int = 1):
+        """Depth (N, H, W) float32 and, if asked, RGB (N, H, W, 3) uint8; black where nothing is hit.
+
+        `supersample` s (odd) casts s x s rays per pixel and box-filters their colour, as a real
+        sensor integrates light over its pixel (a single ray per pixel aliases every edge). The
+        depth stays the pixel centre's: with s odd, the middle sub-pixel ray is the centre ray.
+        """
+        if supersample != 1:
+            return self._render_supersampled(camera, extrinsics, with_color, supersample)
         rays = self.rays(camera, extrinsics)
         hits = self.raycasting_scene.cast_rays(o3d.core.Tensor(rays))
         depth = hits["t_hit"].numpy()
@@ -45,6 +54,17 @@ class MeshRenderer:
         if not with_color:
             return depth, None
         return depth, self._shade(hits, valid)
+
+    def _render_supersampled(self, camera: PinholeCamera, extrinsics: np.ndarray, with_color: bool, s: int):
+        if s < 1 or s % 2 == 0:
+            raise ValueError(f"supersample must be an odd positive integer (its middle ray is the pixel centre), got {s}")
+        fine = dataclasses.replace(camera, width=camera.width * s, height=camera.height * s)
+        depth, rgb = self.render(fine, extrinsics, with_color)
+        centre = depth[:, s // 2::s, s // 2::s]
+        if rgb is None:
+            return centre, None
+        blocks = rgb.reshape(len(rgb), camera.height, s, camera.width, s, 3).astype(np.float32)
+        return centre, np.clip(np.rint(blocks.mean(axis=(2, 4))), 0, 255).astype(np.uint8)
 
     def _shade(self, hits, valid: np.ndarray) -> np.ndarray:
         # Open3D's primitive_uvs (u, v) weight vertices 1 and 2; vertex 0 gets 1 - u - v.

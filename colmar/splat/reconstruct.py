@@ -63,7 +63,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     env_config = meta["env_config"]
     scene = SceneSource(**meta["scene"]).load(SceneParams(agent_radius=env_config["agent_radius"],
                                                           cell_size=env_config["map"]["cell_size"]))
-    test = render_test_views(scene, views[0][3], TEST_VIEW_COUNT, seed=0)
+    # Episodes saved before the views were supersampled have no "supersample": one ray per pixel.
+    test = render_test_views(scene, views[0][3], TEST_VIEW_COUNT, seed=0, supersample=meta.get("supersample", 1))
     metrics = evaluate_views(params, test, observed_masks(test, views), backend=backend, eps2d=config.eps2d)
     save_ply(params, out / "gaussians.ply")
     rendered, _, _ = render_gaussians(params, np.stack([view[2] for view in test]), test[0][3], backend=backend,

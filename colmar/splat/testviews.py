@@ -59,10 +59,11 @@ def test_views(scene, camera: PinholeCamera, count: int = 8, seed: int = 0) -> n
 test_views.__test__ = False  # not a pytest test, whatever imports it
 
 
-def render_test_views(scene, camera: PinholeCamera, count: int = 8, seed: int = 0) -> list:
-    """GT views [(rgb uint8 HxWx3, depth float32 HxW, extrinsic 4x4, camera)] of `test_views`."""
+def render_test_views(scene, camera: PinholeCamera, count: int = 8, seed: int = 0, supersample: int = 1) -> list:
+    """GT views [(rgb uint8 HxWx3, depth float32 HxW, extrinsic 4x4, camera)] of `test_views`,
+    rendered as the episode's views were (`supersample`: see MeshRenderer.render)."""
     extrinsics = test_views(scene, camera, count, seed)
-    depth, rgb = scene.renderer.render(camera, extrinsics)
+    depth, rgb = scene.renderer.render(camera, extrinsics, supersample=supersample)
     return [(rgb[i], depth[i], extrinsics[i], camera) for i in range(len(extrinsics))]
 
 
