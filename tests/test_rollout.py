@@ -74,6 +74,8 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
 
     assert len(load_ply(out / "gaussians.ply")["means"]) == result["gaussians"]
     assert (out / "test_views.png").is_file()
+    per_view = json.loads((out / "metrics.json").read_text())["psnr_per_test_view"]
+    assert len(per_view) == result["test_views"] == 32 and abs(np.mean(per_view) - result["psnr"]) < 0.01
     # A time limit ends the fit early; "iterations" then counts the steps that ran.
     assert main(["reconstruct", str(episode), "--out", str(tmp_path / "timed"), "--iterations", "100000",
                  "--max-seconds", "2", "--backend", "cpu", "--json"]) == 0

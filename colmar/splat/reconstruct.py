@@ -17,7 +17,11 @@ import numpy as np
 from colmar.errors import ColmarError
 from colmar.geometry import PinholeCamera
 
-TEST_VIEW_COUNT = 8
+# Per-view PSNR on one living-room fit spreads with a standard deviation of ~4.6 dB (13-33 dB:
+# a view low beside an unseen wall vs one of a well-seen wall), so the mean of 8 views has a
+# standard error of ~1.6 dB, too coarse to compare fits or methods; 32 views: ~0.8 dB.
+TEST_VIEW_COUNT = 32
+COMPARISON_COLUMNS = 4
 
 
 def load_episode(folder: str | Path):
@@ -36,10 +40,14 @@ def load_episode(folder: str | Path):
 
 
 def _save_comparison(path: Path, rendered: np.ndarray, views: list) -> None:
+    """A grid of (ground truth | render) pairs, COMPARISON_COLUMNS pairs a row, black where the grid is short."""
     from PIL import Image
 
-    rows = [np.concatenate([np.asarray(view[0]), np.rint(image * 255).astype(np.uint8)], axis=1)
-            for image, view in zip(rendered, views)]
+    pairs = [np.concatenate([np.asarray(view[0]), np.rint(image * 255).astype(np.uint8)], axis=1)
+             for image, view in zip(rendered, views)]
+    columns = min(COMPARISON_COLUMNS, len(pairs))
+    pairs += [np.zeros_like(pairs[0])] * (-len(pairs) % columns)
+    rows = [np.concatenate(pairs[start:start + columns], axis=1) for start in range(0, len(pairs), columns)]
     Image.fromarray(np.concatenate(rows, axis=0)).save(path)
 
 
@@ -50,7 +58,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     from colmar.scenes.scene import SceneParams
     from colmar.scenes.spec import SceneSource
     from colmar.splat.export import save_ply
-    from colmar.splat.fit import SplatFitConfig, evaluate_views, fit_gaussians, render_gaussians
+    from colmar.splat.fit import SplatFitConfig, fit_gaussians, render_gaussians
+    from colmar.splat.metrics import image_metrics, psnr_per_image
     from colmar.splat.testviews import observed_masks, render_test_views
 
     started = time.perf_counter()
@@ -65,16 +74,19 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
                                                           cell_size=env_config["map"]["cell_size"]))
     # Episodes saved before the views were supersampled have no "supersample": one ray per pixel.
     test = render_test_views(scene, views[0][3], TEST_VIEW_COUNT, seed=0, supersample=meta.get("supersample", 1))
-    metrics = evaluate_views(params, test, observed_masks(test, views), backend=backend, eps2d=config.eps2d)
+    rendered, rendered_depth, _ = render_gaussians(params, np.stack([view[2] for view in test]), test[0][3],
+                                                   backend=backend, eps2d=config.eps2d)
+    gt_rgb, gt_depth = np.stack([view[0] for view in test]), np.stack([view[1] for view in test])
+    metrics = image_metrics(rendered, gt_rgb, rendered_depth, gt_depth, observed_masks(test, views))
     save_ply(params, out / "gaussians.ply")
-    rendered, _, _ = render_gaussians(params, np.stack([view[2] for view in test]), test[0][3], backend=backend,
-                                      eps2d=config.eps2d)
     _save_comparison(out / "test_views.png", rendered, test)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
-              "gaussians": int(len(params["means"])), "views": len(views), "iterations": stats["iterations"],
-              "episode_coverage": meta["metrics"].get("coverage"), "scene": scene.name,
-              "seconds": round(time.perf_counter() - started, 1)}
-    (out / "metrics.json").write_text(json.dumps({**result, "fit": _plain(stats)}, indent=2) + "\n")
+              "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
+              "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
+              "scene": scene.name, "seconds": round(time.perf_counter() - started, 1)}
+    per_view = [round(float(value), 2) for value in psnr_per_image(rendered, gt_rgb)]
+    (out / "metrics.json").write_text(json.dumps({**result, "psnr_per_test_view": per_view, "fit": _plain(stats)},
+                                                 indent=2) + "\n")
     return result
 
 
