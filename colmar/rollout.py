@@ -57,8 +57,8 @@ class EpisodeRecorder:
         points, colors = self.env.team_map.tsdf.extract_point_cloud()
         np.savez_compressed(folder / "tsdf_points.npz", points=points, colors=colors)
         self.env.team_map.tsdf.extract_mesh().export(folder / "tsdf_mesh.ply")
-        meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE, "scene": dataclasses.asdict(source), "metrics": row,
-                "env_config": dataclasses.asdict(self.env.config)}
+        meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,
+                "scene": dataclasses.asdict(source), "metrics": row, "env_config": dataclasses.asdict(self.env.config)}
         (folder / "episode.json").write_text(json.dumps(meta, indent=2) + "\n")
         return folder
 
