@@ -177,8 +177,16 @@ def build_parser() -> argparse.ArgumentParser:
     splat_bench.add_argument("--json", action="store_true")
     splat_bench.set_defaults(handler=_bench_splat)
 
-    reconstruct = commands.add_parser("reconstruct", help="fit 3DGS to a saved episode; PSNR/SSIM/LPIPS/depth L1 "
-                                                          "on held-out test views")
+    reconstruct = commands.add_parser(
+        "reconstruct", help="fit 3DGS to a saved episode; PSNR/SSIM/LPIPS/depth L1 on held-out test views",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Fit 3D Gaussians to an episode's 128x96 RGB-D views (initialised from its TSDF cloud) and\n"
+                    "score them on the scene's held-out test views (JSON 'test_views'), which depend on the scene\n"
+                    "and a seed only, never on a policy.\n"
+                    "PSNR is given over all pixels and over the pixels some episode view saw (psnr_observed).\n\n"
+                    "  colmar rollout --method frontier --scene ../shared/scenes/living-room.ply --up-axis y \\\n"
+                    "      --save-episode /tmp/ep end_without_frontier=false   # all T steps: ~200 views\n"
+                    "  colmar reconstruct /tmp/ep --out /tmp/rec               # ~6 min on 2 CPU cores")
     reconstruct.add_argument("episode", help="folder written by `colmar rollout --save-episode`")
     reconstruct.add_argument("--out", required=True, help="output folder (gaussians.ply, test_views.png, metrics.json)")
     reconstruct.add_argument("--backend", default="auto", choices=("auto", "cpu", "gsplat"),
