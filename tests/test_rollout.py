@@ -87,6 +87,23 @@ def test_reconstruct_rejects_a_folder_that_is_not_an_episode(tmp_path, capsys):
     assert "not a saved episode" in capsys.readouterr().err
 
 
+def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
+    episode = tmp_path / "episode"
+    assert main(["rollout", "--method", "random", "--scene", "procedural:3:rooms=1", "--budget", "2",
+                 "--save-episode", str(episode), "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
+    capsys.readouterr()
+    good = {name: (episode / name).read_bytes() for name in ("views.npz", "episode.json")}
+    for name, broken, message in [("views.npz", good["views.npz"][:500], "unreadable (BadZipFile"),
+                                  ("episode.json", b"{not json", "unreadable episode metadata (JSONDecodeError"),
+                                  ("episode.json", b'{"camera": {}}', "no scene, env_config, metrics")]:
+        (episode / name).write_bytes(broken)
+        assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--iterations", "2"]) == 2
+        err = capsys.readouterr().err
+        assert str(episode / name) in err and message in err, err
+        (episode / name).write_bytes(good[name])
+    assert not (tmp_path / "out" / "gaussians.ply").exists()
+
+
 def test_rollout_figures_show_map_progress_and_trajectories(tmp_path):
     from colmar.env import EnvConfig
     from colmar.rollout import run_episode

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -22,21 +23,41 @@ from colmar.geometry import PinholeCamera
 # standard error of ~1.6 dB, too coarse to compare fits or methods; 32 views: ~0.8 dB.
 TEST_VIEW_COUNT = 32
 COMPARISON_COLUMNS = 4
+EPISODE_META_KEYS = ("camera", "scene", "env_config", "metrics")
 
 
 def load_episode(folder: str | Path):
+    """(meta, views [(rgb, depth, extrinsic, camera)], TSDF points, colours) of a saved episode folder."""
     folder = Path(folder)
     for name in ("views.npz", "tsdf_points.npz", "episode.json"):
         if not (folder / name).is_file():
             raise ColmarError(f"{folder}: not a saved episode (no {name}; write one with `colmar rollout "
                               f"--save-episode {folder}`)")
-    meta = json.loads((folder / "episode.json").read_text())
-    camera = PinholeCamera(**meta["camera"])
-    with np.load(folder / "views.npz") as views:
-        rgb, depth, extrinsics = views["rgb"], views["depth"], views["extrinsics"]
-    with np.load(folder / "tsdf_points.npz") as cloud:
-        points, colors = cloud["points"], cloud["colors"]
+    path = folder / "episode.json"
+    try:
+        meta = json.loads(path.read_text())
+        missing = [key for key in EPISODE_META_KEYS if key not in meta]
+        if missing:
+            raise KeyError(f"no {', '.join(missing)}")
+        camera = PinholeCamera(**meta["camera"])
+    except (ValueError, TypeError, KeyError) as error:
+        raise ColmarError(f"{path}: unreadable episode metadata ({type(error).__name__}: {error}); "
+                          f"write the episode again with `colmar rollout --save-episode`") from error
+    rgb, depth, extrinsics = _load_arrays(folder / "views.npz", ("rgb", "depth", "extrinsics"))
+    points, colors = _load_arrays(folder / "tsdf_points.npz", ("points", "colors"))
+    if not len(rgb) == len(depth) == len(extrinsics):
+        raise ColmarError(f"{folder / 'views.npz'}: {len(rgb)} rgb, {len(depth)} depth and {len(extrinsics)} "
+                          f"extrinsics; they must match")
     return meta, [(rgb[i], depth[i], extrinsics[i], camera) for i in range(len(rgb))], points, colors
+
+
+def _load_arrays(path: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
+    try:
+        with np.load(path) as arrays:
+            return [arrays[key] for key in keys]
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as error:
+        raise ColmarError(f"{path}: unreadable ({type(error).__name__}: {error}); it needs the arrays "
+                          f"{', '.join(keys)}") from error
 
 
 def _save_comparison(path: Path, rendered: np.ndarray, views: list) -> None:
