@@ -93,15 +93,20 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
                  "--save-episode", str(episode), "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
     capsys.readouterr()
     good = {name: (episode / name).read_bytes() for name in ("views.npz", "episode.json")}
-    for name, broken, message in [("views.npz", good["views.npz"][:500], "unreadable (BadZipFile"),
-                                  ("episode.json", b"{not json", "unreadable episode metadata (JSONDecodeError"),
-                                  ("episode.json", b'{"camera": {}}', "no scene, env_config, metrics")]:
+    moved_mesh = json.loads(good["episode.json"])
+    moved_mesh["scene"].update(kind="mesh", path=str(tmp_path / "moved.ply"))
+    views, meta = episode / "views.npz", episode / "episode.json"
+    for name, broken, message in [
+            ("views.npz", good["views.npz"][:500], f"{views}: unreadable (BadZipFile"),
+            ("episode.json", b"{not json", f"{meta}: unreadable episode metadata (JSONDecodeError"),
+            ("episode.json", b'{"camera": {}}', f"{meta}: unreadable episode metadata (KeyError: 'no scene, env_config"),
+            ("episode.json", json.dumps(moved_mesh).encode(), f"{tmp_path / 'moved.ply'}: no such file")]:
         (episode / name).write_bytes(broken)
-        assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--iterations", "2"]) == 2
+        assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--max-seconds", "20"]) == 2
         err = capsys.readouterr().err
-        assert str(episode / name) in err and message in err, err
+        assert message in err, err
+        assert not (tmp_path / "out").exists()  # stopped before the fit, which creates it
         (episode / name).write_bytes(good[name])
-    assert not (tmp_path / "out" / "gaussians.ply").exists()
 
 
 def test_rollout_figures_show_map_progress_and_trajectories(tmp_path):

@@ -85,16 +85,17 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
 
     started = time.perf_counter()
     meta, views, points, colors = load_episode(episode)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    config = SplatFitConfig(iterations=iterations, max_seconds=max_seconds)
-    params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
-                                  config, backend=backend, progress=progress)
+    # The scene and its test views first: a moved or broken mesh stops the command before minutes of fitting.
     env_config = meta["env_config"]
     scene = SceneSource(**meta["scene"]).load(SceneParams(agent_radius=env_config["agent_radius"],
                                                           cell_size=env_config["map"]["cell_size"]))
     # Episodes saved before the views were supersampled have no "supersample": one ray per pixel.
     test = render_test_views(scene, views[0][3], TEST_VIEW_COUNT, seed=0, supersample=meta.get("supersample", 1))
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    config = SplatFitConfig(iterations=iterations, max_seconds=max_seconds)
+    params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
+                                  config, backend=backend, progress=progress)
     rendered, rendered_depth, _ = render_gaussians(params, np.stack([view[2] for view in test]), test[0][3],
                                                    backend=backend, eps2d=config.eps2d)
     gt_rgb, gt_depth = np.stack([view[0] for view in test]), np.stack([view[1] for view in test])
