@@ -45,9 +45,9 @@ def load_episode(folder: str | Path):
                           f"write the episode again with `colmar rollout --save-episode`") from error
     rgb, depth, extrinsics = _load_arrays(folder / "views.npz", ("rgb", "depth", "extrinsics"))
     points, colors = _load_arrays(folder / "tsdf_points.npz", ("points", "colors"))
-    if not len(rgb) == len(depth) == len(extrinsics):
+    if not len(rgb) == len(depth) == len(extrinsics) or len(rgb) == 0:
         raise ColmarError(f"{folder / 'views.npz'}: {len(rgb)} rgb, {len(depth)} depth and {len(extrinsics)} "
-                          f"extrinsics; they must match")
+                          f"extrinsics; they must match, and a fit needs at least one view")
     return meta, [(rgb[i], depth[i], extrinsics[i], camera) for i in range(len(rgb))], points, colors
 
 
