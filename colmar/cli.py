@@ -376,6 +376,8 @@ def _reconstruct(args) -> int:
     else:
         for key, value in result.items():
             print(f"{key:>16}  {value}")
+        print(f"results in {args.out}: gaussians.ply (standard 3DGS layout), test_views.png (ground truth | "
+              f"render), metrics.json (with psnr_per_test_view)")
     return 0
 
 

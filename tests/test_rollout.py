@@ -76,10 +76,13 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
     assert (out / "test_views.png").is_file()
     per_view = json.loads((out / "metrics.json").read_text())["psnr_per_test_view"]
     assert len(per_view) == result["test_views"] == 32 and abs(np.mean(per_view) - result["psnr"]) < 0.01
-    # A time limit ends the fit early; "iterations" then counts the steps that ran.
+    # A time limit ends the fit early; "iterations" then counts the steps that ran. Without --json: a table.
     assert main(["reconstruct", str(episode), "--out", str(tmp_path / "timed"), "--iterations", "100000",
-                 "--max-seconds", "2", "--backend", "cpu", "--json"]) == 0
-    assert 0 < last_json_line(capsys.readouterr().out)["iterations"] < 100000
+                 "--max-seconds", "2", "--backend", "cpu"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    table = dict(line.split(maxsplit=1) for line in lines[:-1])
+    assert 0 < int(table["iterations"]) < 100000
+    assert lines[-1].startswith(f"results in {tmp_path / 'timed'}: gaussians.ply")
 
 
 def test_reconstruct_rejects_a_folder_that_is_not_an_episode(tmp_path, capsys):
