@@ -45,8 +45,9 @@ def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
     header = ["method", "PSNR (dB) ↑", "PSNR observed (dB) ↑", "SSIM ↑", "LPIPS ↓", "depth L1 (cm) ↓", "Gaussians"]
     rows = [[method_label(method), *(f"{metrics[key]:.3f}" for key in PHOTOMETRIC), str(metrics["gaussians"])]
             for method, metrics in reconstructions.items()]
-    return "\n".join([f"## 3DGS on held-out test views (N = {spec.agents[0]}, T = {spec.budgets[0]}, seed "
-                      f"{spec.seeds[0]}, first scene; {spec.splat_iterations} steps)", "",
+    test_views = next(iter(reconstructions.values()))["test_views"]
+    return "\n".join([f"## 3DGS on {test_views} held-out test views (N = {spec.agents[0]}, T = {spec.budgets[0]}, "
+                      f"seed {spec.seeds[0]}, first scene; {spec.splat_iterations} steps)", "",
                       *markdown_table(header, rows)])
 
 

@@ -76,7 +76,7 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
     assert [(r["method"], r["agents"], r["budget"], r["seed"]) for r in rows] == [("random", 1, 12, 0)]
     splat = result["reconstructions"]["random"]
     assert splat["psnr"] > 5 and splat["gaussians"] > 0
-    assert "## 3DGS on held-out test views" in result["tables"] and "| random | " in result["tables"]
+    assert "## 3DGS on 32 held-out test views" in result["tables"] and "| random | " in result["tables"]
     for name in ("episodes/random/views.npz", "episodes/random/tsdf_mesh.ply", "episodes/random/map_progress.png",
                  "splats/random/gaussians.ply", "splats/random/test_views.png", "result.json"):
         assert (job_dir / name).is_file(), name
