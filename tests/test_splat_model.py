@@ -292,11 +292,11 @@ def _tiny_fit(room_scene, width, height, train_count, min_gain_db=3.0, check_ssi
     config = SplatFitConfig(seed=0, **overrides)
     init, _ = fit_gaussians(train, points, colors, SplatFitConfig(iterations=0, init_voxel=config.init_voxel),
                             backend="cpu")
-    before = evaluate_views(init, test, backend="cpu")
+    before, _ = evaluate_views(init, test, backend="cpu")
     start = time.perf_counter()
     params, stats = fit_gaussians(train, points, colors, config, backend="cpu")
     seconds = time.perf_counter() - start
-    after = evaluate_views(params, test, backend="cpu")
+    after, _ = evaluate_views(params, test, backend="cpu")
     print(f"tiny fit {width}x{height}: {seconds:.1f} s, {stats['initial_gaussians']} -> {stats['gaussians']} "
           f"Gaussians, PSNR {before['psnr']:.2f} -> {after['psnr']:.2f}, SSIM {before['ssim']:.3f} -> "
           f"{after['ssim']:.3f}, depth L1 {before['depth_l1_cm']:.1f} -> {after['depth_l1_cm']:.1f} cm")

@@ -4,7 +4,7 @@ gsplat style, small and functional:
 
 - `fit_gaussians(views, init_points, init_colors, config)` -> (params, stats)
 - `render_gaussians(params, extrinsics, camera)` -> (rgb (C,H,W,3) in [0,1], depth (C,H,W), alpha (C,H,W))
-- `evaluate_views(params, views)` -> dict(psnr, psnr_observed, ssim, lpips, depth_l1_cm)
+- `evaluate_views(params, views)` -> (dict(psnr, psnr_observed, ssim, lpips, depth_l1_cm), rendered rgb)
 
 A view is (rgb uint8 HxWx3, depth float32 HxW 0=invalid, extrinsic 4x4 world->camera, camera).
 Loss: (1 - λ) L1 + λ (1 - SSIM) with λ = 0.2, plus `depth_weight` x L1 of the expected
@@ -159,8 +159,9 @@ def render_gaussians(params, extrinsics, camera: PinholeCamera, backend: str = "
 
 
 def evaluate_views(params, views, observed_masks=None, backend: str = "auto",
-                   eps2d: float = SplatFitConfig.eps2d) -> dict[str, float]:
-    """Metrics of `params` rendered at `views` (all with the same camera) against their GT RGB-D.
+                   eps2d: float = SplatFitConfig.eps2d) -> tuple[dict[str, float], np.ndarray]:
+    """Metrics of `params` rendered at `views` (all with the same camera) against their GT RGB-D,
+    and the rendered RGB (V, H, W, 3) float32 in [0, 1] they were computed on.
 
     `observed_masks` (V, H, W) bool (e.g. `testviews.observed_masks`) gives psnr_observed
     (nan without it); LPIPS is nan below 31 pixels a side.
@@ -174,7 +175,7 @@ def evaluate_views(params, views, observed_masks=None, backend: str = "auto",
                                      eps2d=eps2d)
     gt_rgb = np.stack([view[0] for view in views])
     gt_depth = np.stack([view[1] for view in views]).astype(np.float32)
-    return splat_metrics.image_metrics(rgb, gt_rgb, depth, gt_depth, observed_masks)
+    return splat_metrics.image_metrics(rgb, gt_rgb, depth, gt_depth, observed_masks), rgb
 
 
 # ---------------------------------------------------------------------------- loss

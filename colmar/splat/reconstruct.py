@@ -79,8 +79,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     from colmar.scenes.scene import SceneParams
     from colmar.scenes.spec import SceneSource
     from colmar.splat.export import save_ply
-    from colmar.splat.fit import SplatFitConfig, fit_gaussians, render_gaussians
-    from colmar.splat.metrics import image_metrics, psnr_per_image
+    from colmar.splat.fit import SplatFitConfig, evaluate_views, fit_gaussians
+    from colmar.splat.metrics import psnr_per_image
     from colmar.splat.testviews import observed_masks, render_test_views
 
     started = time.perf_counter()
@@ -96,17 +96,14 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     config = SplatFitConfig(iterations=iterations, max_seconds=max_seconds)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
                                   config, backend=backend, progress=progress)
-    rendered, rendered_depth, _ = render_gaussians(params, np.stack([view[2] for view in test]), test[0][3],
-                                                   backend=backend, eps2d=config.eps2d)
-    gt_rgb, gt_depth = np.stack([view[0] for view in test]), np.stack([view[1] for view in test])
-    metrics = image_metrics(rendered, gt_rgb, rendered_depth, gt_depth, observed_masks(test, views))
+    metrics, rendered = evaluate_views(params, test, observed_masks(test, views), backend=backend, eps2d=config.eps2d)
     save_ply(params, out / "gaussians.ply")
     _save_comparison(out / "test_views.png", rendered, test)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
               "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
               "scene": scene.name, "seconds": round(time.perf_counter() - started, 1)}
-    per_view = [round(float(value), 2) for value in psnr_per_image(rendered, gt_rgb)]
+    per_view = [round(float(value), 2) for value in psnr_per_image(rendered, np.stack([view[0] for view in test]))]
     (out / "metrics.json").write_text(json.dumps({**result, "psnr_per_test_view": per_view, "fit": _plain(stats)},
                                                  indent=2) + "\n")
     return result
