@@ -12,9 +12,10 @@ depth on valid GT pixels (metres). Adam per parameter (means x scene_scale, deca
 over the run), densify/prune by gsplat's DefaultStrategy (pure torch), a hard cap on the
 Gaussian count, SH degree raised every `sh_degree_interval` steps.
 
-The defaults are tuned for the episodes' views (128x96, point-sampled: one ray per pixel
-centre, vertex colours) and a few thousand steps, not gsplat's 30k steps at ~1000 px;
-measured on living-room (frontier, N=2), docs/bench/splat_fit.txt.
+The defaults are tuned for the episodes' views (128x96, vertex colours) and a few thousand
+steps, not gsplat's 30k steps at ~1000 px; measured on living-room (frontier, N=2) with
+one ray per pixel, and eps2d re-checked once the views were box-filtered over 3x3 rays
+(docs/bench/splat_fit.txt).
 """
 
 from __future__ import annotations
@@ -54,8 +55,8 @@ class SplatFitConfig:
     # diffuse (vertex-coloured) scenes: view-dependent bands only fit noise, and cost time
     sh_degree: int = 0
     sh_degree_interval: int | None = None  # None: iterations // 10
-    # gsplat's 0.3 px^2 blurs every Gaussian to >= 0.55 px: most of the edge error of
-    # point-sampled 128x96 views (0.3 -> 0.01: +1.7 dB on held-out views)
+    # gsplat's 0.3 px^2 blurs every Gaussian to >= 0.55 px, too soft for 128x96 views
+    # (one ray per pixel: 0.3 -> 0.01 +1.7 dB held-out; box-filtered views: 0.1 / 0.3 cost 0.5 / 1.7 dB)
     eps2d: float = 0.01
     seed: int = 0
     # learning rates; means is multiplied by scene_scale. gsplat simple_trainer's rates are
