@@ -66,6 +66,8 @@ def print_table(rows: list[list[str]]) -> None:
 
 def describe_job(entry: dict) -> str:
     """What `colmar service show` prints: the spec, then the tables and 3DGS figures or the traceback."""
+    from services.runner import PHOTOMETRIC
+
     lines = [f"job {entry['id']}: {entry['state']} (attempts {entry['attempts']}, submitted "
              f"{_age(entry['submitted'])}, ran {_duration(entry)})", "spec: " + json.dumps(
                  {k: v for k, v in entry["spec"].items() if k != "env"})]
@@ -75,8 +77,8 @@ def describe_job(entry: dict) -> str:
         result = entry["result"]
         lines += ["", f"files: {result['out']}", "", result["tables"].rstrip()]
         for method, metrics in result["reconstructions"].items():
-            lines.append(f"3DGS of {method}: " + ", ".join(f"{key} {metrics[key]}" for key in (
-                "psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm", "gaussians", "seconds")))
+            lines.append(f"3DGS of {method}: " + ", ".join(f"{key} {metrics.get(key, 'n/a')}" for key in (
+                *PHOTOMETRIC, "gaussians", "seconds")))
     return "\n".join(lines)
 
 

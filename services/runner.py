@@ -21,7 +21,7 @@ from pathlib import Path
 
 from services.jobs import JobSpec
 
-PHOTOMETRIC = ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm")
+PHOTOMETRIC = ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm", "unseen_error_pct")
 
 
 def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) -> dict:
@@ -42,7 +42,8 @@ def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
     from colmar.baselines import method_label
     from colmar.eval.protocol import markdown_table
 
-    header = ["method", "PSNR (dB) ↑", "PSNR observed (dB) ↑", "SSIM ↑", "LPIPS ↓", "depth L1 (cm) ↓", "Gaussians"]
+    header = ["method", "PSNR (dB) ↑", "PSNR observed (dB) ↑", "SSIM ↑", "LPIPS ↓", "depth L1 (cm) ↓",
+              "error on unseen surfaces (%)", "Gaussians"]
     rows = [[method_label(method), *(f"{metrics[key]:.3f}" for key in PHOTOMETRIC), str(metrics["gaussians"])]
             for method, metrics in reconstructions.items()]
     test_views = next(iter(reconstructions.values()))["test_views"]

@@ -74,7 +74,11 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
 
     assert len(load_ply(out / "gaussians.ply")["means"]) == result["gaussians"]
     assert (out / "test_views.png").is_file()
-    per_view = json.loads((out / "metrics.json").read_text())["psnr_per_test_view"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    per_view = metrics["psnr_per_test_view"]
+    assert sum(metrics["error_shares"]["squared_error"].values()) == pytest.approx(1.0)
+    assert result["unseen_error_pct"] == pytest.approx(100 * metrics["error_shares"]["squared_error"]["unseen_surface"],
+                                                       abs=0.05)
     assert len(per_view) == result["test_views"] == 32 and abs(np.mean(per_view) - result["psnr"]) < 0.01
     # A time limit ends the fit early; "iterations" then counts the steps that ran. Without --json: a table.
     assert main(["reconstruct", str(episode), "--out", str(tmp_path / "timed"), "--iterations", "100000",

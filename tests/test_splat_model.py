@@ -130,6 +130,24 @@ def test_psnr_of_constant_offset():
     assert torch.isnan(empty).all()
 
 
+def test_error_shares_split_the_error_by_what_the_episode_saw():
+    target = np.full((2, 4, 4, 3), 0.5, np.float32)
+    depth = np.full((2, 4, 4), 2.0, np.float32)
+    depth[:, 0] = 0  # row 0: no surface (a window)
+    observed = np.zeros((2, 4, 4), bool)
+    observed[:, 1:3] = True  # rows 1-2 seen, row 3 an unseen surface
+    observed[:, 0] = True  # claimed seen, but a pixel without a surface is never "observed"
+    pred = target.copy()
+    pred[:, 0] += 0.1  # error 0.01 per pixel on the window row
+    pred[:, 1] += 0.2  # 0.04 on one observed row
+    pred[:, 3] += 0.3  # 0.09 on the unseen row
+    shares = M.error_shares(pred, target, depth, observed)
+    assert shares["pixels"] == pytest.approx({"observed": 0.5, "unseen_surface": 0.25, "no_surface": 0.25})
+    assert shares["squared_error"] == pytest.approx({"observed": 4 / 14, "unseen_surface": 9 / 14,
+                                                     "no_surface": 1 / 14}, rel=1e-5)
+    assert np.isnan(M.error_shares(target, target, depth, observed)["squared_error"]["observed"])
+
+
 def test_ssim_identity_and_depth_l1():
     rng = np.random.default_rng(1)
     image = rng.integers(0, 256, (2, 32, 32, 3), dtype=np.uint8)

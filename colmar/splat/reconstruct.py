@@ -80,7 +80,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     from colmar.scenes.spec import SceneSource
     from colmar.splat.export import save_ply
     from colmar.splat.fit import SplatFitConfig, evaluate_views, fit_gaussians
-    from colmar.splat.metrics import psnr_per_image
+    from colmar.splat.metrics import error_shares, psnr_per_image
     from colmar.splat.testviews import observed_masks, render_test_views
 
     started = time.perf_counter()
@@ -96,16 +96,20 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     config = SplatFitConfig(iterations=iterations, max_seconds=max_seconds)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
                                   config, backend=backend, progress=progress)
-    metrics, rendered = evaluate_views(params, test, observed_masks(test, views), backend=backend, eps2d=config.eps2d)
+    masks = observed_masks(test, views)
+    metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
+    test_rgb = np.stack([view[0] for view in test])
+    shares = error_shares(rendered, test_rgb, np.stack([view[1] for view in test]), masks)
     save_ply(params, out / "gaussians.ply")
     _save_comparison(out / "test_views.png", rendered, test)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
+              "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
               "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
               "scene": scene.name, "seconds": round(time.perf_counter() - started, 1)}
-    per_view = [round(float(value), 2) for value in psnr_per_image(rendered, np.stack([view[0] for view in test]))]
-    (out / "metrics.json").write_text(json.dumps({**result, "psnr_per_test_view": per_view, "fit": _plain(stats)},
-                                                 indent=2) + "\n")
+    per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
+    (out / "metrics.json").write_text(json.dumps(
+        {**result, "psnr_per_test_view": per_view, "error_shares": shares, "fit": _plain(stats)}, indent=2) + "\n")
     return result
 
 
