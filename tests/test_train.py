@@ -45,6 +45,16 @@ def test_misspelt_key_fails_before_work_naming_key_file_and_suggestion(tmp_path)
         load_config(ExperimentConfig, tmp_path / "missing.yaml")
 
 
+def test_exponent_numbers_without_a_dot_are_numbers():
+    # YAML 1.1 (PyYAML) reads 3e-4 as a string; as a float key it means 0.0003, on the command line or in a file
+    assert load_config(ExperimentConfig, None, ["ppo.lr=3e-4"]).ppo.lr == 3e-4
+    assert load_config(ExperimentConfig, None, ["ppo.lr=2.5E-2"]).ppo.lr == 0.025
+    with pytest.raises(ConfigError, match=r"env\.sensor\.width: expected an integer, got '1e2'"):
+        load_config(ExperimentConfig, None, ["env.sensor.width=1e2"])
+    with pytest.raises(ConfigError, match=r"ppo\.lr: expected a number, got 'e-4'"):
+        load_config(ExperimentConfig, None, ["ppo.lr=e-4"])
+
+
 def test_cli_rejects_a_bad_config_with_one_line(tmp_path, capsys):
     assert main(["train", "--config", str(CI), "--run-dir", str(tmp_path / "run"), "ppo.lrr=1e-3"]) == 2
     error = capsys.readouterr().err.strip()
