@@ -183,10 +183,15 @@ def build_parser() -> argparse.ArgumentParser:
         description="Fit 3D Gaussians to an episode's 128x96 RGB-D views (initialised from its TSDF cloud) and\n"
                     "score them on the scene's held-out test views (JSON 'test_views'), which depend on the scene\n"
                     "and a seed only, never on a policy.\n"
-                    "PSNR is given over all pixels and over the pixels some episode view saw (psnr_observed).\n\n"
+                    "PSNR is given over all pixels and over the pixels some episode view saw (psnr_observed);\n"
+                    "unseen_error_pct is the share of the squared colour error on surfaces no episode view saw:\n"
+                    "what the team missed, which no fit can paint (metrics.json 'error_shares' has the split).\n\n"
                     "  colmar rollout --method frontier --scene ../shared/scenes/living-room.ply --up-axis y \\\n"
                     "      --save-episode /tmp/ep end_without_frontier=false   # all T steps: ~200 views\n"
-                    "  colmar reconstruct /tmp/ep --out /tmp/rec               # ~6 min on 2 CPU cores")
+                    "  colmar reconstruct /tmp/ep --out /tmp/rec               # ~6 min on 2 CPU cores\n"
+                    "  colmar reconstruct /tmp/ep --out /tmp/rec5 init_voxel=0.05 densify=false   # other fit settings\n\n"
+                    "fit overrides: key=value on the fit's settings (colmar.splat.fit.SplatFitConfig: init_voxel,\n"
+                    "max_gaussians, depth_weight, eps2d, lr_means, densify, seed, ...); metrics.json records them all.")
     reconstruct.add_argument("episode", help="folder written by `colmar rollout --save-episode`")
     reconstruct.add_argument("--out", required=True, help="output folder (gaussians.ply, test_views.png, metrics.json)")
     reconstruct.add_argument("--backend", default="auto", choices=("auto", "cpu", "gsplat"),
@@ -196,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
                              help="stop the fit after S seconds whatever --iterations says (its JSON 'iterations' "
                                   "is then the steps run)")
     reconstruct.add_argument("--json", action="store_true", help="last line: the metrics as one JSON object")
+    reconstruct.add_argument("overrides", nargs="*", metavar="key=value", help="fit settings, e.g. init_voxel=0.05")
     reconstruct.set_defaults(handler=_reconstruct)
 
     service = commands.add_parser(
@@ -370,14 +376,14 @@ def _reconstruct(args) -> int:
         task = progress.add_task("fitting 3DGS", total=args.iterations)
         result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,
                                      lambda step, stats: progress.update(task, completed=step),
-                                     max_seconds=args.max_seconds)
+                                     max_seconds=args.max_seconds, overrides=args.overrides)
     if args.json:
         print(json.dumps(result))
     else:
         for key, value in result.items():
             print(f"{key:>16}  {value}")
         print(f"results in {args.out}: gaussians.ply (standard 3DGS layout), test_views.png (ground truth | "
-              f"render), metrics.json (with psnr_per_test_view)")
+              f"render), metrics.json (with psnr_per_test_view and error_shares)")
     return 0
 
 
@@ -416,7 +422,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
         _check_negative_axis_form(argv)
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        # argparse hands a key=value after the options to no positional once an earlier positional
+        # (reconstruct's EPISODE) was taken; they are the command's overrides all the same.
+        if extra and (not hasattr(args, "overrides") or any(text.startswith("-") or "=" not in text for text in extra)):
+            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        if extra:
+            args.overrides = [*args.overrides, *extra]
         return args.handler(args)
     except ColmarError as error:
         print(f"colmar: error: {error}", file=sys.stderr)

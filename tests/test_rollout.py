@@ -64,7 +64,7 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
                  "--save-episode", str(episode), "--json"]) == 0
     capsys.readouterr()
     assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "40", "--backend", "cpu",
-                 "--json"]) == 0
+                 "--json", "init_voxel=0.2", "depth_weight=2"]) == 0
     result = last_json_line(capsys.readouterr().out)
     for key in ("psnr", "ssim", "lpips", "depth_l1_cm", "gaussians", "seconds"):
         assert key in result
@@ -76,6 +76,8 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
     assert (out / "test_views.png").is_file()
     metrics = json.loads((out / "metrics.json").read_text())
     per_view = metrics["psnr_per_test_view"]
+    fit = metrics["fit_config"]  # every setting of the fit, the overrides among them
+    assert (fit["init_voxel"], fit["depth_weight"], fit["iterations"], fit["eps2d"]) == (0.2, 2.0, 40, 0.01)
     assert sum(metrics["error_shares"]["squared_error"].values()) == pytest.approx(1.0)
     assert result["unseen_error_pct"] == pytest.approx(100 * metrics["error_shares"]["squared_error"]["unseen_surface"],
                                                        abs=0.05)
@@ -114,6 +116,13 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
         assert message in err, err
         assert not (tmp_path / "out").exists()  # stopped before the fit, which creates it
         (episode / name).write_bytes(good[name])
+    for override, message in [("init_voxl=0.05", "init_voxl: unknown key; did you mean 'init_voxel'?"),
+                              ("densify=maybe", "densify: expected true or false, got 'maybe'"),
+                              ("iterations=5", "override 'iterations=5': set iterations with --iterations")]:
+        assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), override]) == 2
+        err = capsys.readouterr().err
+        assert message in err, err
+        assert not (tmp_path / "out").exists()
 
 
 def test_rollout_figures_show_map_progress_and_trajectories(tmp_path):

@@ -8,6 +8,7 @@ and episode.json (camera, scene source, metrics). The output folder gets the sta
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 import zipfile
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from colmar.errors import ColmarError
+from colmar.errors import ColmarError, ConfigError
 from colmar.geometry import PinholeCamera
 
 # Per-view PSNR on one living-room fit spreads with a standard deviation of ~4.6 dB (13-33 dB:
@@ -72,18 +73,34 @@ def _save_comparison(path: Path, rendered: np.ndarray, views: list) -> None:
     Image.fromarray(np.concatenate(rows, axis=0)).save(path)
 
 
+def fit_config(iterations: int = 3000, max_seconds: float | None = None, overrides=()):
+    """The `SplatFitConfig` of a reconstruction: its defaults, `key=value` overrides of its fields
+    (validated: an unknown key or a wrong type is a ConfigError naming it), then the run length."""
+    from colmar.config import load_config, parse_override
+    from colmar.splat.fit import SplatFitConfig
+
+    for text in overrides:
+        key = parse_override(text)[0]
+        if key in ("iterations", "max_seconds"):
+            raise ConfigError(f"override {text!r}: set {key} with --{key.replace('_', '-')}")
+    config = load_config(SplatFitConfig, None, overrides)
+    return dataclasses.replace(config, iterations=iterations, max_seconds=max_seconds)
+
+
 def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "auto", iterations: int = 3000,
-                        progress=None, max_seconds: float | None = None) -> dict:
+                        progress=None, max_seconds: float | None = None, overrides=()) -> dict:
     """Fit, score and write `out`; returns the metrics (JSON keys of `colmar reconstruct --json`).
-    `max_seconds` stops the fit early (its "iterations" is then the steps run)."""
+    `max_seconds` stops the fit early (its "iterations" is then the steps run); `overrides`
+    ("init_voxel=0.05", ...) change `SplatFitConfig` fields (see `fit_config`)."""
     from colmar.scenes.scene import SceneParams
     from colmar.scenes.spec import SceneSource
     from colmar.splat.export import save_ply
-    from colmar.splat.fit import SplatFitConfig, evaluate_views, fit_gaussians
+    from colmar.splat.fit import evaluate_views, fit_gaussians
     from colmar.splat.metrics import error_shares, psnr_per_image
     from colmar.splat.testviews import observed_masks, render_test_views
 
     started = time.perf_counter()
+    config = fit_config(iterations, max_seconds, overrides)
     meta, views, points, colors = load_episode(episode)
     # The scene and its test views first: a moved or broken mesh stops the command before minutes of fitting.
     env_config = meta["env_config"]
@@ -93,7 +110,6 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     test = render_test_views(scene, views[0][3], TEST_VIEW_COUNT, seed=0, supersample=meta.get("supersample", 1))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    config = SplatFitConfig(iterations=iterations, max_seconds=max_seconds)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
                                   config, backend=backend, progress=progress)
     masks = observed_masks(test, views)
@@ -109,7 +125,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
               "scene": scene.name, "seconds": round(time.perf_counter() - started, 1)}
     per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
     (out / "metrics.json").write_text(json.dumps(
-        {**result, "psnr_per_test_view": per_view, "error_shares": shares, "fit": _plain(stats)}, indent=2) + "\n")
+        {**result, "psnr_per_test_view": per_view, "error_shares": shares, "fit": _plain(stats),
+         "fit_config": stats["config"]}, indent=2) + "\n")
     return result
 
 
