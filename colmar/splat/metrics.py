@@ -269,9 +269,6 @@ def lpips(pred, target) -> float:
     return float(lpips_per_image(pred, target).mean())
 
 
-PIXEL_CLASSES = ("observed", "unseen_surface", "no_surface")
-
-
 def error_shares(pred_rgb, gt_rgb, gt_depth, observed_mask) -> dict[str, dict[str, float]]:
     """Where the squared colour error of a set of test views lies: on pixels some episode view
     saw (`observed_mask`), on surfaces none saw, or on pixels with no surface (GT depth 0:
