@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from colmar.cli import main
 from tests.conftest import shared_scene
@@ -116,6 +117,9 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
         assert message in err, err
         assert not (tmp_path / "out").exists()  # stopped before the fit, which creates it
         (episode / name).write_bytes(good[name])
+    if not torch.cuda.is_available():
+        assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--backend", "gsplat"]) == 2
+        assert "--backend gsplat needs a CUDA GPU" in capsys.readouterr().err
     for override, message in [("init_voxl=0.05", "init_voxl: unknown key; did you mean 'init_voxel'?"),
                               ("densify=maybe", "densify: expected true or false, got 'maybe'"),
                               ("iterations=5", "override 'iterations=5': set iterations with --iterations")]:

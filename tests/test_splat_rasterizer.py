@@ -257,8 +257,10 @@ def test_backend_selection():
     scene = benchmark_scene(50, 16, 12)
     _, _, info = rasterization(*scene, 16, 12, backend="auto")
     assert info["backend"] == "cpu"
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="unknown backend 'vulkan'"):
         rasterization(*scene, 16, 12, backend="vulkan")
+    with pytest.raises(ValueError, match="backend 'gsplat' needs CUDA tensors"):  # not gsplat's own AttributeError
+        rasterization(*scene, 16, 12, backend="gsplat")
 
 
 def test_tile_culled_reference_equals_dense_reference():

@@ -367,6 +367,9 @@ def rasterization(means: Tensor, quats: Tensor, scales: Tensor, opacities: Tenso
     if backend == "auto":
         backend = "gsplat" if (torch.cuda.is_available() and means.is_cuda) else "cpu"
     if backend == "gsplat":
+        if not means.is_cuda:
+            raise ValueError("backend 'gsplat' needs CUDA tensors (gsplat has no CPU rasterizer); "
+                             "use backend 'cpu' or 'auto'")
         import gsplat
 
         return gsplat.rasterization(means, quats, scales, opacities, colors, viewmats, Ks, width, height,

@@ -87,6 +87,14 @@ def fit_config(iterations: int = 3000, max_seconds: float | None = None, overrid
     return dataclasses.replace(config, iterations=iterations, max_seconds=max_seconds)
 
 
+def _check_backend(backend: str) -> None:
+    import torch
+
+    if backend == "gsplat" and not torch.cuda.is_available():
+        raise ColmarError("--backend gsplat needs a CUDA GPU and torch sees none here (torch.cuda.is_available() is "
+                          "False); use --backend cpu, or auto (gsplat where there is a GPU, else the CPU rasterizer)")
+
+
 def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "auto", iterations: int = 3000,
                         progress=None, max_seconds: float | None = None, overrides=()) -> dict:
     """Fit, score and write `out`; returns the metrics (JSON keys of `colmar reconstruct --json`).
@@ -101,6 +109,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
 
     started = time.perf_counter()
     config = fit_config(iterations, max_seconds, overrides)
+    _check_backend(backend)
     meta, views, points, colors = load_episode(episode)
     # The scene and its test views first: a moved or broken mesh stops the command before minutes of fitting.
     env_config = meta["env_config"]
