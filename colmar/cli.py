@@ -193,7 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "fit overrides: key=value on the fit's settings (colmar.splat.fit.SplatFitConfig: init_voxel,\n"
                     "max_gaussians, depth_weight, eps2d, lr_means, densify, seed, ...); metrics.json records them all.")
     reconstruct.add_argument("episode", help="folder written by `colmar rollout --save-episode`")
-    reconstruct.add_argument("--out", required=True, help="output folder (gaussians.ply, test_views.png, metrics.json)")
+    reconstruct.add_argument("--out", required=True,
+                             help="output folder (gaussians.ply, test_views.png, test_errors.png, metrics.json)")
     reconstruct.add_argument("--backend", default="auto", choices=("auto", "cpu", "gsplat"),
                              help="auto: gsplat on CUDA, else the CPU rasterizer")
     reconstruct.add_argument("--iterations", type=int, default=3000, help="optimisation steps (default 3000)")
@@ -383,7 +384,8 @@ def _reconstruct(args) -> int:
         for key, value in result.items():
             print(f"{key:>16}  {value}")
         print(f"results in {args.out}: gaussians.ply (standard 3DGS layout), test_views.png (ground truth | "
-              f"render), metrics.json (with psnr_per_test_view and error_shares)")
+              f"render), test_errors.png (error: red to yellow; blue: surfaces no episode view saw), metrics.json "
+              f"(with psnr_per_test_view and error_shares)")
     return 0
 
 

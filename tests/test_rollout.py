@@ -75,11 +75,18 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
 
     assert len(load_ply(out / "gaussians.ply")["means"]) == result["gaussians"]
     assert (out / "test_views.png").is_file()
+    from PIL import Image
+
+    errors = np.asarray(Image.open(out / "test_errors.png"))  # 32 error maps, 8 a row; blue marks unseen surfaces
+    assert errors.shape == (4 * 96, 8 * 128, 3)
     metrics = json.loads((out / "metrics.json").read_text())
     per_view = metrics["psnr_per_test_view"]
     fit = metrics["fit_config"]  # every setting of the fit, the overrides among them
     assert (fit["init_voxel"], fit["depth_weight"], fit["iterations"], fit["eps2d"]) == (0.2, 2.0, 40, 0.01)
     assert sum(metrics["error_shares"]["squared_error"].values()) == pytest.approx(1.0)
+    unseen_pixels = metrics["error_shares"]["pixels"]["unseen_surface"] * 32 * 96 * 128
+    assert unseen_pixels > 1000  # an 8-step episode leaves much unseen
+    assert (errors[..., 2] == 255).sum() == pytest.approx(unseen_pixels, abs=0.5)
     assert result["unseen_error_pct"] == pytest.approx(100 * metrics["error_shares"]["squared_error"]["unseen_surface"],
                                                        abs=0.05)
     assert len(per_view) == result["test_views"] == 32 and abs(np.mean(per_view) - result["psnr"]) < 0.01

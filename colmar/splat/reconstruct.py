@@ -3,7 +3,7 @@
 An episode folder (written by `colmar rollout --save-episode`) holds views.npz (128x96
 RGB-D at every agent pose), tsdf_points.npz (the team's fused cloud, the initialisation)
 and episode.json (camera, scene source, metrics). The output folder gets the standard
-3DGS gaussians.ply, test-view images beside their ground truth, and metrics.json.
+3DGS gaussians.ply, test-view renders beside their ground truth, their error maps, and metrics.json.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from colmar.geometry import PinholeCamera
 # a view low beside an unseen wall vs one of a well-seen wall), so the mean of 8 views has a
 # standard error of ~1.6 dB, too coarse to compare fits or methods; 32 views: ~0.8 dB.
 TEST_VIEW_COUNT = 32
-COMPARISON_COLUMNS = 4
+COMPARISON_COLUMNS = 4  # (ground truth | render) pairs a row; test_errors.png has twice as many tiles
 EPISODE_META_KEYS = ("camera", "scene", "env_config", "metrics")
 
 
@@ -61,16 +61,33 @@ def _load_arrays(path: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
                           f"{', '.join(keys)}") from error
 
 
-def _save_comparison(path: Path, rendered: np.ndarray, views: list) -> None:
-    """A grid of (ground truth | render) pairs, COMPARISON_COLUMNS pairs a row, black where the grid is short."""
+def _save_grid(path: Path, tiles: list[np.ndarray], columns: int) -> None:
+    """Equal-sized uint8 tiles in rows of `columns`, black where the last row is short."""
     from PIL import Image
 
-    pairs = [np.concatenate([np.asarray(view[0]), np.rint(image * 255).astype(np.uint8)], axis=1)
-             for image, view in zip(rendered, views)]
-    columns = min(COMPARISON_COLUMNS, len(pairs))
-    pairs += [np.zeros_like(pairs[0])] * (-len(pairs) % columns)
-    rows = [np.concatenate(pairs[start:start + columns], axis=1) for start in range(0, len(pairs), columns)]
+    columns = min(columns, len(tiles))
+    tiles = tiles + [np.zeros_like(tiles[0])] * (-len(tiles) % columns)
+    rows = [np.concatenate(tiles[start:start + columns], axis=1) for start in range(0, len(tiles), columns)]
     Image.fromarray(np.concatenate(rows, axis=0)).save(path)
+
+
+def _comparison_tiles(rendered: np.ndarray, views: list) -> list[np.ndarray]:
+    """(ground truth | render) of each test view."""
+    return [np.concatenate([np.asarray(view[0]), np.rint(image * 255).astype(np.uint8)], axis=1)
+            for image, view in zip(rendered, views)]
+
+
+def _error_tiles(rendered: np.ndarray, views: list, observed: np.ndarray) -> list[np.ndarray]:
+    """Each test view's absolute colour error (black 0, red, then yellow at >= 0.5), blue where the
+    pixel shows a surface no episode view saw (the error no fit could avoid)."""
+    tiles = []
+    for image, view, seen in zip(rendered, views, observed):
+        error = np.clip(np.abs(image - np.asarray(view[0], np.float32) / 255.0).mean(axis=-1) * 2.0, 0.0, 1.0)
+        tile = np.stack([np.clip(2 * error, 0, 1), np.clip(2 * error - 1, 0, 1), np.zeros_like(error)], axis=-1)
+        unseen = ~seen & (np.asarray(view[1]) > 0)
+        tile[unseen, 2] = 1.0
+        tiles.append(np.rint(tile * 255).astype(np.uint8))
+    return tiles
 
 
 def fit_config(iterations: int = 3000, max_seconds: float | None = None, overrides=()):
@@ -126,7 +143,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     test_rgb = np.stack([view[0] for view in test])
     shares = error_shares(rendered, test_rgb, np.stack([view[1] for view in test]), masks)
     save_ply(params, out / "gaussians.ply")
-    _save_comparison(out / "test_views.png", rendered, test)
+    _save_grid(out / "test_views.png", _comparison_tiles(rendered, test), COMPARISON_COLUMNS)
+    _save_grid(out / "test_errors.png", _error_tiles(rendered, test, masks), 2 * COMPARISON_COLUMNS)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
               "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
