@@ -151,11 +151,13 @@ def run_demo(args) -> int:
                "evaluation_job": evaluation["out"], "seconds": round(time.perf_counter() - started, 1)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(evaluation["tables"])
+    from services.runner import PHOTOMETRIC
+
     for method, metrics in evaluation["reconstructions"].items():
         print(f"3DGS of {method_label(method)} on held-out test views: " + ", ".join(
-            f"{key} {metrics[key]}" for key in ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm")))
+            f"{key} {metrics[key]}" for key in PHOTOMETRIC))
     job = Path(evaluation["out"]).relative_to(out.resolve())
     print(f"results in {out.resolve()}: overview.png, run/ (metrics, checkpoints, W&B files, "
           f"figures/training_dynamics.png), {job}/ (the evaluation job: eval/ tables and figures, episodes/, "
-          f"splats/ with gaussians.ply and test_views.png, wandb/), summary.json")
+          f"splats/ with gaussians.ply, test_views.png and test_errors.png, wandb/), summary.json")
     return 0
