@@ -141,6 +141,9 @@ def test_error_shares_split_the_error_by_what_the_episode_saw():
     pred[:, 0] += 0.1  # error 0.01 per pixel on the window row
     pred[:, 1] += 0.2  # 0.04 on one observed row
     pred[:, 3] += 0.3  # 0.09 on the unseen row
+    classes = M.pixel_classes(depth, observed)
+    assert classes["observed"][:, 0].sum() == 0 and classes["no_surface"][:, 0].all()
+    assert classes["unseen_surface"][:, 3].all() and sum(mask.sum() for mask in classes.values()) == 2 * 16
     shares = M.error_shares(pred, target, depth, observed)
     assert shares["pixels"] == pytest.approx({"observed": 0.5, "unseen_surface": 0.25, "no_surface": 0.25})
     assert shares["squared_error"] == pytest.approx({"observed": 4 / 14, "unseen_surface": 9 / 14,

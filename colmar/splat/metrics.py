@@ -269,17 +269,25 @@ def lpips(pred, target) -> float:
     return float(lpips_per_image(pred, target).mean())
 
 
+def pixel_classes(gt_depth, observed_mask) -> dict[str, np.ndarray]:
+    """{"observed", "unseen_surface", "no_surface"}: (V, H, W) bool masks that partition the pixels:
+    a surface some episode view saw (`observed_mask`), a surface none saw, or no surface (GT depth 0:
+    window panes, beyond range; never "observed", whatever the mask says)."""
+    gt_depth = np.asarray(gt_depth)
+    no_surface = (gt_depth <= 0).reshape(-1, *gt_depth.shape[-2:])
+    observed = np.broadcast_to(np.asarray(observed_mask, bool), no_surface.shape) & ~no_surface
+    return {"observed": observed, "unseen_surface": ~observed & ~no_surface, "no_surface": no_surface}
+
+
 def error_shares(pred_rgb, gt_rgb, gt_depth, observed_mask) -> dict[str, dict[str, float]]:
-    """Where the squared colour error of a set of test views lies: on pixels some episode view
-    saw (`observed_mask`), on surfaces none saw, or on pixels with no surface (GT depth 0:
-    window panes, beyond range). Returns {"pixels": {class: fraction}, "squared_error":
-    {class: fraction}}; fractions are of all pixels of all views (nan when nothing is wrong).
+    """Where the squared colour error of a set of test views lies, by `pixel_classes`. Returns
+    {"pixels": {class: fraction}, "squared_error": {class: fraction}}; fractions are of all pixels
+    of all views (nan when nothing is wrong).
 
     It separates what a team left unseen (no fit can paint it) from what the fit got wrong."""
     squared = ((_batch_images(pred_rgb) - _batch_images(gt_rgb)) ** 2).mean(dim=-1).double()
-    no_surface = _to_float(gt_depth).reshape(squared.shape) <= 0
-    observed = _batch_masks(observed_mask, squared.shape) & ~no_surface
-    classes = {"observed": observed, "unseen_surface": ~observed & ~no_surface, "no_surface": no_surface}
+    classes = {name: torch.as_tensor(mask.reshape(squared.shape))
+               for name, mask in pixel_classes(gt_depth, observed_mask).items()}
     total = float(squared.sum())
     return {"pixels": {name: float(mask.double().mean()) for name, mask in classes.items()},
             "squared_error": {name: float(squared[mask].sum()) / total if total > 0 else float("nan")

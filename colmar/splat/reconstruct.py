@@ -77,14 +77,13 @@ def _comparison_tiles(rendered: np.ndarray, views: list) -> list[np.ndarray]:
             for image, view in zip(rendered, views)]
 
 
-def _error_tiles(rendered: np.ndarray, views: list, observed: np.ndarray) -> list[np.ndarray]:
+def _error_tiles(rendered: np.ndarray, views: list, unseen_surface: np.ndarray) -> list[np.ndarray]:
     """Each test view's absolute colour error (black 0, red, then yellow at >= 0.5), blue where the
     pixel shows a surface no episode view saw (the error no fit could avoid)."""
     tiles = []
-    for image, view, seen in zip(rendered, views, observed):
+    for image, view, unseen in zip(rendered, views, unseen_surface):
         error = np.clip(np.abs(image - np.asarray(view[0], np.float32) / 255.0).mean(axis=-1) * 2.0, 0.0, 1.0)
         tile = np.stack([np.clip(2 * error, 0, 1), np.clip(2 * error - 1, 0, 1), np.zeros_like(error)], axis=-1)
-        unseen = ~seen & (np.asarray(view[1]) > 0)
         tile[unseen, 2] = 1.0
         tiles.append(np.rint(tile * 255).astype(np.uint8))
     return tiles
@@ -121,7 +120,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     from colmar.scenes.spec import SceneSource
     from colmar.splat.export import save_ply
     from colmar.splat.fit import evaluate_views, fit_gaussians
-    from colmar.splat.metrics import error_shares, psnr_per_image
+    from colmar.splat.metrics import error_shares, pixel_classes, psnr_per_image
     from colmar.splat.testviews import observed_masks, render_test_views
 
     started = time.perf_counter()
@@ -140,11 +139,11 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
                                   config, backend=backend, progress=progress)
     masks = observed_masks(test, views)
     metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
-    test_rgb = np.stack([view[0] for view in test])
-    shares = error_shares(rendered, test_rgb, np.stack([view[1] for view in test]), masks)
+    test_rgb, test_depth = np.stack([view[0] for view in test]), np.stack([view[1] for view in test])
+    shares = error_shares(rendered, test_rgb, test_depth, masks)
     save_ply(params, out / "gaussians.ply")
     _save_grid(out / "test_views.png", _comparison_tiles(rendered, test), COMPARISON_COLUMNS)
-    _save_grid(out / "test_errors.png", _error_tiles(rendered, test, masks), 2 * COMPARISON_COLUMNS)
+    _save_grid(out / "test_errors.png", _error_tiles(rendered, test, pixel_classes(test_depth, masks)["unseen_surface"]), 2 * COMPARISON_COLUMNS)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
               "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
