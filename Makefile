@@ -7,7 +7,7 @@ export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 export WANDB_MODE ?= offline
 export WANDB_SILENT := true
 
-.PHONY: setup demo test test-slow smoke bench clean
+.PHONY: setup demo test test-slow smoke bench gpu-bundle gpu-check clean
 
 setup:
 	@COLMAR_VENV=$(VENV) bash deploy/bootstrap.sh
@@ -26,6 +26,14 @@ smoke: setup
 
 bench: setup
 	$(PY) -m colmar bench sensing
+
+# The CUDA paths (gsplat, the GPU learner) on a machine with an NVIDIA GPU; gpu-bundle packs what
+# a bare GPU machine with torch needs to run deploy/gpu_check.sh (see its header).
+gpu-bundle: setup
+	bash deploy/gpu_bundle.sh
+
+gpu-check: setup
+	bash deploy/gpu_check.sh $(ARGS)
 
 clean:
 	rm -rf runs demo-output .pytest_cache

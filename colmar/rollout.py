@@ -31,7 +31,8 @@ def run_episode(method: str, scenes, config: EnvConfig, seed: int, progress=None
 
 
 class EpisodeRecorder:
-    """Renders and keeps RGB-D at every agent pose of an episode, for a later 3DGS fit."""
+    """Renders and keeps RGB-D at every agent pose of an episode, for a later 3DGS fit; saves them
+    with the scene's held-out test views that fit is scored on."""
 
     def __init__(self, env: ReconstructionEnv):
         width, height = SAVED_VIEW_SIZE
@@ -48,6 +49,8 @@ class EpisodeRecorder:
         self.steps.append(np.full(len(env.poses), len(self.steps)))
 
     def save(self, folder: str | Path, row: dict, source) -> Path:
+        from colmar.splat.testviews import TEST_VIEW_COUNT, TEST_VIEW_SEED, render_test_views
+
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         poses = np.concatenate(self.poses)
@@ -57,6 +60,11 @@ class EpisodeRecorder:
         points, colors = self.env.team_map.tsdf.extract_point_cloud()
         np.savez_compressed(folder / "tsdf_points.npz", points=points, colors=colors)
         self.env.team_map.tsdf.extract_mesh().export(folder / "tsdf_mesh.ply")
+        # The scene's held-out views (policy-independent) go with the episode, so a reconstruction
+        # needs neither the scene mesh nor a renderer.
+        test = render_test_views(self.env.scene, self.camera, TEST_VIEW_COUNT, TEST_VIEW_SEED, SAVED_VIEW_SUPERSAMPLE)
+        np.savez_compressed(folder / "test_views.npz", rgb=np.stack([view[0] for view in test]),
+                            depth=np.stack([view[1] for view in test]), extrinsics=np.stack([view[2] for view in test]))
         meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,
                 "scene": dataclasses.asdict(source), "metrics": row, "env_config": dataclasses.asdict(self.env.config)}
         (folder / "episode.json").write_text(json.dumps(meta, indent=2) + "\n")

@@ -31,6 +31,8 @@ def test_rollout_json_row_and_saved_episode(tmp_path, capsys):
     meta = json.loads((out / "episode.json").read_text())
     assert meta["metrics"] == row and meta["camera"]["width"] == 128
     assert meta["supersample"] == 3  # the test views of `colmar reconstruct` are rendered the same way
+    with np.load(out / "test_views.npz") as test:  # the scene's held-out views travel with the episode
+        assert test["rgb"].shape == (32, 96, 128, 3) and test["extrinsics"].shape == (32, 4, 4)
     with np.load(out / "tsdf_points.npz") as cloud:
         assert len(cloud["points"]) > 100
 
@@ -109,15 +111,17 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
     assert main(["rollout", "--method", "random", "--scene", "procedural:3:rooms=1", "--budget", "2",
                  "--save-episode", str(episode), "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
     capsys.readouterr()
-    good = {name: (episode / name).read_bytes() for name in ("views.npz", "episode.json")}
-    moved_mesh = json.loads(good["episode.json"])
-    moved_mesh["scene"].update(kind="mesh", path=str(tmp_path / "moved.ply"))
-    views, meta = episode / "views.npz", episode / "episode.json"
+    good = {name: (episode / name).read_bytes() for name in ("views.npz", "episode.json", "test_views.npz")}
+    views, meta, test = episode / "views.npz", episode / "episode.json", episode / "test_views.npz"
+    with np.load(test) as arrays:
+        one_view = {key: arrays[key][:1] for key in arrays.files}
+    np.savez(tmp_path / "one_view.npz", **one_view)
     for name, broken, message in [
             ("views.npz", good["views.npz"][:500], f"{views}: unreadable (BadZipFile"),
+            ("test_views.npz", good["test_views.npz"][:500], f"{test}: unreadable (BadZipFile"),
+            ("test_views.npz", (tmp_path / "one_view.npz").read_bytes(), f"{test}: 1 test views, expected 32"),
             ("episode.json", b"{not json", f"{meta}: unreadable episode metadata (JSONDecodeError"),
-            ("episode.json", b'{"camera": {}}', f"{meta}: unreadable episode metadata (KeyError: 'no scene, env_config"),
-            ("episode.json", json.dumps(moved_mesh).encode(), f"{tmp_path / 'moved.ply'}: no such file")]:
+            ("episode.json", b'{"camera": {}}', f"{meta}: unreadable episode metadata (KeyError: 'no scene, env_config")]:
         (episode / name).write_bytes(broken)
         assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--max-seconds", "20"]) == 2
         err = capsys.readouterr().err
@@ -134,6 +138,29 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
         err = capsys.readouterr().err
         assert message in err, err
         assert not (tmp_path / "out").exists()
+
+
+def test_a_saved_episode_needs_no_scene_mesh_to_be_reconstructed(tmp_path, capsys):
+    from colmar.splat.reconstruct import episode_test_views, load_episode
+
+    episode = tmp_path / "episode"
+    assert main(["rollout", "--method", "random", "--scene", "procedural:3:rooms=1", "--budget", "2",
+                 "--save-episode", str(episode), "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
+    meta, views, _, _ = load_episode(episode)
+    saved = episode_test_views(episode, meta, views[0][3])
+    (episode / "test_views.npz").rename(tmp_path / "test_views.npz")
+    rendered = episode_test_views(episode, meta, views[0][3])  # an older episode: rendered from the scene
+    for (rgb, depth, extrinsic, _), (rgb2, depth2, extrinsic2, _) in zip(saved, rendered, strict=True):
+        assert np.array_equal(rgb, rgb2) and np.array_equal(depth, depth2) and np.array_equal(extrinsic, extrinsic2)
+    moved_mesh = json.loads((episode / "episode.json").read_text())
+    moved_mesh["scene"].update(kind="mesh", path=str(tmp_path / "moved.ply"))
+    (episode / "episode.json").write_text(json.dumps(moved_mesh))
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--iterations", "2"]) == 2
+    assert f"{tmp_path / 'moved.ply'}: no such file" in capsys.readouterr().err  # before the fit
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "test_views.npz").rename(episode / "test_views.npz")
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--iterations", "2", "--json"]) == 0
+    assert last_json_line(capsys.readouterr().out)["test_views"] == 32
 
 
 def test_rollout_figures_show_map_progress_and_trajectories(tmp_path):

@@ -1,8 +1,11 @@
 """The gsplat (CUDA) backend against the CPU rasterizer: same images, and a fit within 0.5 dB.
 
 Skipped without CUDA. gsplat compiles its kernels on first use (minutes); deploy/gpu_check.sh
-builds them ahead and runs this file.
+builds them ahead and runs this file. $COLMAR_GPU_EPISODE names a saved episode to fit (the
+device bundle's living-room episode, deploy/gpu_bundle.sh); without it one is made here.
 """
+
+import os
 
 import pytest
 import torch
@@ -30,13 +33,17 @@ def test_gsplat_renders_what_the_cpu_rasterizer_renders():
 
 
 def test_fit_on_gsplat_is_within_half_a_db_of_the_cpu_fit(tmp_path):
-    from colmar.env import EnvConfig
-    from colmar.rollout import run_episode
-    from colmar.scenes.spec import parse_scene_specs
     from colmar.splat.reconstruct import reconstruct_episode
 
-    run_episode("frontier", parse_scene_specs("procedural:1:rooms=1"), EnvConfig(num_agents=2, budget=30), 0,
-                save_episode=tmp_path / "episode")
-    cpu = reconstruct_episode(tmp_path / "episode", tmp_path / "cpu", backend="cpu", iterations=300)
-    gpu = reconstruct_episode(tmp_path / "episode", tmp_path / "gpu", backend="gsplat", iterations=300)
+    episode = os.environ.get("COLMAR_GPU_EPISODE")
+    if not episode:
+        from colmar.env import EnvConfig
+        from colmar.rollout import run_episode
+        from colmar.scenes.spec import parse_scene_specs
+
+        episode = tmp_path / "episode"
+        run_episode("frontier", parse_scene_specs("procedural:1:rooms=1"), EnvConfig(num_agents=2, budget=30), 0,
+                    save_episode=episode)
+    cpu = reconstruct_episode(episode, tmp_path / "cpu", backend="cpu", iterations=300)
+    gpu = reconstruct_episode(episode, tmp_path / "gpu", backend="gsplat", iterations=300)
     assert abs(gpu["psnr"] - cpu["psnr"]) < 0.5, (cpu, gpu)

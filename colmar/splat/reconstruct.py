@@ -1,8 +1,10 @@
 """`colmar reconstruct`: fit 3DGS to a saved episode and score it on the scene's held-out test views.
 
 An episode folder (written by `colmar rollout --save-episode`) holds views.npz (128x96
-RGB-D at every agent pose), tsdf_points.npz (the team's fused cloud, the initialisation)
-and episode.json (camera, scene source, metrics). The output folder gets the standard
+RGB-D at every agent pose), tsdf_points.npz (the team's fused cloud, the initialisation),
+test_views.npz (the scene's held-out views, rendered from its mesh at save time; older
+episodes lack it and render them here) and episode.json (camera, scene source, metrics).
+The output folder gets the standard
 3DGS gaussians.ply, test-view renders beside their ground truth, their error maps, and metrics.json.
 """
 
@@ -19,10 +21,6 @@ import numpy as np
 from colmar.errors import ColmarError, ConfigError
 from colmar.geometry import PinholeCamera
 
-# Per-view PSNR on one living-room fit spreads with a standard deviation of ~4.6 dB (13-33 dB:
-# a view low beside an unseen wall vs one of a well-seen wall), so the mean of 8 views has a
-# standard error of ~1.6 dB, too coarse to compare fits or methods; 32 views: ~0.8 dB.
-TEST_VIEW_COUNT = 32
 COMPARISON_COLUMNS = 4  # (ground truth | render) pairs a row; test_errors.png has twice as many tiles
 EPISODE_META_KEYS = ("camera", "scene", "env_config", "metrics")
 
@@ -44,12 +42,45 @@ def load_episode(folder: str | Path):
     except (ValueError, TypeError, KeyError) as error:
         raise ColmarError(f"{path}: unreadable episode metadata ({type(error).__name__}: {error}); "
                           f"write the episode again with `colmar rollout --save-episode`") from error
-    rgb, depth, extrinsics = _load_arrays(folder / "views.npz", ("rgb", "depth", "extrinsics"))
+    views = _load_views(folder / "views.npz", camera)
     points, colors = _load_arrays(folder / "tsdf_points.npz", ("points", "colors"))
+    return meta, views, points, colors
+
+
+def _load_views(path: Path, camera: PinholeCamera) -> list:
+    """[(rgb, depth, extrinsic, camera)] of a views.npz / test_views.npz."""
+    rgb, depth, extrinsics = _load_arrays(path, ("rgb", "depth", "extrinsics"))
     if not len(rgb) == len(depth) == len(extrinsics) or len(rgb) == 0:
-        raise ColmarError(f"{folder / 'views.npz'}: {len(rgb)} rgb, {len(depth)} depth and {len(extrinsics)} "
-                          f"extrinsics; they must match, and a fit needs at least one view")
-    return meta, [(rgb[i], depth[i], extrinsics[i], camera) for i in range(len(rgb))], points, colors
+        raise ColmarError(f"{path}: {len(rgb)} rgb, {len(depth)} depth and {len(extrinsics)} extrinsics; "
+                          f"they must match, and there must be at least one view")
+    if rgb.ndim != 4 or rgb.shape[1:3] != (camera.height, camera.width):
+        raise ColmarError(f"{path}: rgb of shape {rgb.shape}, but the episode's camera takes "
+                          f"(views, {camera.height}, {camera.width}, 3) images")
+    return [(rgb[i], depth[i], extrinsics[i], camera) for i in range(len(rgb))]
+
+
+def episode_test_views(folder: Path, meta: dict, camera: PinholeCamera) -> list:
+    """The scene's held-out test views saved with the episode (test_views.npz: an episode folder
+    holds all its reconstruction needs, e.g. on a GPU machine without the scene mesh or Open3D),
+    or, for an episode saved without them, rendered from its scene mesh, which must then be where
+    episode.json says."""
+    from colmar.splat.testviews import TEST_VIEW_COUNT, TEST_VIEW_SEED, render_test_views
+
+    path = folder / "test_views.npz"
+    if path.is_file():
+        test = _load_views(path, camera)
+        if len(test) != TEST_VIEW_COUNT:
+            raise ColmarError(f"{path}: {len(test)} test views, expected {TEST_VIEW_COUNT}; delete the file to "
+                              f"render them from the scene mesh")
+        return test
+    from colmar.scenes.scene import SceneParams
+    from colmar.scenes.spec import SceneSource
+
+    env_config = meta["env_config"]
+    scene = SceneSource(**meta["scene"]).load(SceneParams(agent_radius=env_config["agent_radius"],
+                                                          cell_size=env_config["map"]["cell_size"]))
+    # Episodes saved before the views were supersampled have no "supersample": one ray per pixel.
+    return render_test_views(scene, camera, TEST_VIEW_COUNT, TEST_VIEW_SEED, supersample=meta.get("supersample", 1))
 
 
 def _load_arrays(path: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
@@ -116,23 +147,17 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     """Fit, score and write `out`; returns the metrics (JSON keys of `colmar reconstruct --json`).
     `max_seconds` stops the fit early (its "iterations" is then the steps run); `overrides`
     ("init_voxel=0.05", ...) change `SplatFitConfig` fields (see `fit_config`)."""
-    from colmar.scenes.scene import SceneParams
-    from colmar.scenes.spec import SceneSource
     from colmar.splat.export import save_ply
     from colmar.splat.fit import evaluate_views, fit_gaussians
     from colmar.splat.metrics import error_shares, pixel_classes, psnr_per_image
-    from colmar.splat.testviews import observed_masks, render_test_views
+    from colmar.splat.testviews import observed_masks
 
     started = time.perf_counter()
     config = fit_config(iterations, max_seconds, overrides)
     _check_backend(backend)
     meta, views, points, colors = load_episode(episode)
-    # The scene and its test views first: a moved or broken mesh stops the command before minutes of fitting.
-    env_config = meta["env_config"]
-    scene = SceneSource(**meta["scene"]).load(SceneParams(agent_radius=env_config["agent_radius"],
-                                                          cell_size=env_config["map"]["cell_size"]))
-    # Episodes saved before the views were supersampled have no "supersample": one ray per pixel.
-    test = render_test_views(scene, views[0][3], TEST_VIEW_COUNT, seed=0, supersample=meta.get("supersample", 1))
+    # The test views before the fit: a broken file or a moved mesh stops the command before minutes of fitting.
+    test = episode_test_views(Path(episode), meta, views[0][3])
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
@@ -148,7 +173,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
               "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
               "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
-              "scene": scene.name, "seconds": round(time.perf_counter() - started, 1)}
+              "scene": meta["metrics"].get("scene"), "seconds": round(time.perf_counter() - started, 1)}
     per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
     (out / "metrics.json").write_text(json.dumps(
         {**result, "psnr_per_test_view": per_view, "error_shares": shares, "fit": _plain(stats),

@@ -19,6 +19,11 @@ import numpy as np
 from colmar.errors import SceneError
 from colmar.geometry import PinholeCamera, backproject, extrinsic_matrices
 
+# Per-view PSNR on one living-room fit spreads with a standard deviation of ~4.6 dB (13-33 dB:
+# a view low beside an unseen wall vs one of a well-seen wall), so the mean of 8 views has a
+# standard error of ~1.6 dB, too coarse to compare fits or methods; 32 views: ~0.8 dB.
+TEST_VIEW_COUNT = 32
+TEST_VIEW_SEED = 0
 MIN_VALID = 0.8
 MIN_MEDIAN_DEPTH = 1.0
 MAX_PITCH = np.deg2rad(20.0)
