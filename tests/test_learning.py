@@ -14,6 +14,9 @@ from colmar.train.trainer import Trainer
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "learning.yaml"
 EVAL_SEEDS = range(100, 108)
+# 40 updates of 2 slots x 64 steps (5,120 agent-steps): half of learning.yaml's samples, half the
+# test's time, and the same verdict (reward 15.4 -> 33.5, coverage 24 -> 46 %; with 4 slots 34.5 / 48 %).
+OVERRIDES = ["train.slots_per_worker=2"]
 
 
 def evaluate(policy, config) -> tuple[np.ndarray, np.ndarray]:
@@ -38,7 +41,7 @@ def standard_error(values: np.ndarray) -> float:
 
 @pytest.mark.timeout(1500)
 def test_trained_policy_beats_untrained_within_20k_agent_steps(tmp_path):
-    config = load_config(ExperimentConfig, CONFIG)
+    config = load_config(ExperimentConfig, CONFIG, OVERRIDES)
     trainer = Trainer(config, tmp_path / "run")
     untrained_path = trainer._save_checkpoint()  # iteration 0: the initial weights
     untrained = CheckpointPolicy(str(untrained_path), "untrained")
