@@ -116,3 +116,25 @@ def test_greedy_and_frontier_beat_random_on_a_small_split():
     # Measured gaps are ~20 points at this size (T=20-30); assert a modest one.
     assert coverage["greedy"] >= coverage["random"] + 8, coverage
     assert coverage["frontier"] >= coverage["random"] + 8, coverage
+
+
+def test_a_checkpoint_names_every_input_setting_the_evaluation_must_match(tmp_path):
+    import re
+    from pathlib import Path
+
+    from colmar.baselines.learned import CheckpointPolicy
+    from colmar.config import load_config
+    from colmar.train.config import ExperimentConfig
+    from colmar.train.trainer import Trainer
+
+    ci = Path(__file__).resolve().parents[1] / "configs" / "ci.yaml"
+    trainer = Trainer(load_config(ExperimentConfig, ci, ["tracking.wandb_mode=disabled", "env.stay_action=true"]),
+                      tmp_path / "run")
+    policy = CheckpointPolicy(str(trainer._save_checkpoint()), "ours")
+    with pytest.raises(ColmarError) as error:
+        policy.check_env_config(EnvConfig())  # the evaluation defaults: 64x64 depth and map, no stay action
+    message = str(error.value)
+    assert message.startswith(f"checkpoint {policy.path} was trained with other inputs")
+    overrides = re.search(r"; add (.*) \(now", message).group(1).split()
+    assert {"stay_action=true", "sensor.width=32", "observation.map_size=32"} <= set(overrides)
+    policy.check_env_config(load_config(EnvConfig, None, overrides))  # the suggested overrides are all it takes

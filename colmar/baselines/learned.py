@@ -7,7 +7,7 @@ import json
 import numpy as np
 import torch
 
-from colmar.config import from_dict
+from colmar.config import from_dict, to_dict
 from colmar.errors import ColmarError
 from colmar.train.checkpoint import load_checkpoint
 from colmar.train.config import ExperimentConfig
@@ -28,6 +28,7 @@ class CheckpointPolicy:
 
     def __init__(self, path: str, label: str | None = None, greedy: bool = False):
         payload = load_checkpoint(path)
+        self.path = path
         self.config = from_dict(ExperimentConfig, json.loads(payload["config"]))
         self.model = build_policy(self.config).eval()
         self.model.load_state_dict(payload["learner"]["model"])
@@ -35,18 +36,26 @@ class CheckpointPolicy:
         self.greedy = greedy
         self.generator = torch.Generator()
 
-    def _check_env(self, env) -> None:
-        trained, used = self.config.env, env.config
-        for key in ("observation", "stay_action"):
-            if getattr(trained, key) != getattr(used, key):
-                raise ColmarError(f"{self.name}: the checkpoint was trained with env.{key}={getattr(trained, key)!r}, "
-                                  f"the evaluation uses {getattr(used, key)!r}")
-        if (trained.sensor.width, trained.sensor.height) != (used.sensor.width, used.sensor.height):
-            raise ColmarError(f"{self.name}: trained on {trained.sensor.width}x{trained.sensor.height} depth, "
-                              f"evaluated on {used.sensor.width}x{used.sensor.height}")
+    def check_env_config(self, used) -> None:
+        """A ColmarError listing, as overrides, every setting the policy's inputs depend on that
+        differs from its training (observation, the stay action, the depth image size)."""
+        trained = self.config.env
+        settings = {f"observation.{key}": (value, getattr(used.observation, key))
+                    for key, value in to_dict(trained.observation).items()}
+        settings["stay_action"] = (trained.stay_action, used.stay_action)
+        settings.update({f"sensor.{key}": (getattr(trained.sensor, key), getattr(used.sensor, key))
+                         for key in ("width", "height")})
+        differ = {key: pair for key, pair in settings.items() if pair[0] != pair[1]}
+        if differ:
+            def text(value):
+                return str(value).lower() if isinstance(value, bool) else str(value)
+
+            raise ColmarError(f"checkpoint {self.path} was trained with other inputs than this evaluation gives; add "
+                              f"{' '.join(f'{key}={text(trained)}' for key, (trained, _) in differ.items())} (now "
+                              f"{', '.join(f'{key}={text(now)}' for key, (_, now) in differ.items())})")
 
     def reset(self, env, seed: int) -> None:
-        self._check_env(env)
+        self.check_env_config(env.config)
         self.generator.manual_seed(int(np.random.SeedSequence([seed, 0x434B5054]).generate_state(1)[0]))
 
     def act(self, env, observations: dict) -> dict[str, int]:
