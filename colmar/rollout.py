@@ -66,9 +66,14 @@ class EpisodeRecorder:
         np.savez_compressed(folder / "test_views.npz", rgb=np.stack([view[0] for view in test]),
                             depth=np.stack([view[1] for view in test]), extrinsics=np.stack([view[2] for view in test]))
         meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,
-                "scene": dataclasses.asdict(source), "metrics": row, "env_config": dataclasses.asdict(self.env.config)}
+                "scene": dataclasses.asdict(_absolute(source)), "metrics": row, "env_config": dataclasses.asdict(self.env.config)}
         (folder / "episode.json").write_text(json.dumps(meta, indent=2) + "\n")
         return folder
+
+
+def _absolute(source):
+    """The source with its mesh path absolute, so the saved episode finds the scene from any folder."""
+    return dataclasses.replace(source, path=str(Path(source.path).resolve())) if source.path else source
 
 
 def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, progress=None,

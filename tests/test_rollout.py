@@ -1,6 +1,7 @@
 """`colmar rollout`: one episode from the CLI, its results row and the saved episode for 3DGS."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -54,11 +55,14 @@ def test_unknown_method_is_a_one_line_error(capsys):
 
 @pytest.mark.shared
 @pytest.mark.parametrize("name", ["living-room.ply", "bathroom.ply"])
-def test_random_rollout_on_shared_scenes_from_the_cli(name, capsys):
-    assert main(["rollout", "--method", "random", "--scene", str(shared_scene(name)), "--up-axis", "y",
-                 "--agents", "2", "--budget", "10", "--json"]) == 0
+def test_random_rollout_on_shared_scenes_from_the_cli(name, capsys, tmp_path):
+    relative = os.path.relpath(shared_scene(name))  # as a user types it
+    assert main(["rollout", "--method", "random", "--scene", relative, "--up-axis", "y",
+                 "--agents", "2", "--budget", "10", "--json", "--save-episode", str(tmp_path / "ep")]) == 0
     row = last_json_line(capsys.readouterr().out)
     assert row["steps"] == 10 and row["coverage"] > 0
+    # The saved episode names the mesh absolutely: `colmar reconstruct` may run from another folder.
+    assert json.loads((tmp_path / "ep" / "episode.json").read_text())["scene"]["path"] == str(shared_scene(name))
 
 
 def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
@@ -137,6 +141,11 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
         assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), override]) == 2
         err = capsys.readouterr().err
         assert message in err, err
+        assert not (tmp_path / "out").exists()
+    for flags, message in [(["--iterations", "0"], "--iterations 0: a fit needs at least 1 step"),
+                           (["--max-seconds", "-1"], "--max-seconds -1.0: must be above 0")]:
+        assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), *flags]) == 2
+        assert message in capsys.readouterr().err
         assert not (tmp_path / "out").exists()
 
 

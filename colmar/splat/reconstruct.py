@@ -130,6 +130,10 @@ def fit_config(iterations: int = 3000, max_seconds: float | None = None, overrid
         key = parse_override(text)[0]
         if key in ("iterations", "max_seconds"):
             raise ConfigError(f"override {text!r}: set {key} with --{key.replace('_', '-')}")
+    if iterations < 1:
+        raise ConfigError(f"--iterations {iterations}: a fit needs at least 1 step")
+    if max_seconds is not None and not max_seconds > 0:
+        raise ConfigError(f"--max-seconds {max_seconds}: must be above 0 (leave it out to run all iterations)")
     config = load_config(SplatFitConfig, None, overrides)
     return dataclasses.replace(config, iterations=iterations, max_seconds=max_seconds)
 
@@ -168,7 +172,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     shares = error_shares(rendered, test_rgb, test_depth, masks)
     save_ply(params, out / "gaussians.ply")
     _save_grid(out / "test_views.png", _comparison_tiles(rendered, test), COMPARISON_COLUMNS)
-    _save_grid(out / "test_errors.png", _error_tiles(rendered, test, pixel_classes(test_depth, masks)["unseen_surface"]), 2 * COMPARISON_COLUMNS)
+    unseen = pixel_classes(test_depth, masks)["unseen_surface"]
+    _save_grid(out / "test_errors.png", _error_tiles(rendered, test, unseen), 2 * COMPARISON_COLUMNS)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
               "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
