@@ -3,7 +3,8 @@
 A config is a tree of frozen dataclasses. Every field carries its documentation
 and bounds in `field(metadata=...)` via `option(...)`. Loading rejects unknown
 keys (suggesting the close match), wrong types and out-of-range values, always
-naming the key path and the file. Overrides use dotted paths: `train.lr=3e-4`.
+naming the key path and the file or the override that set it. Overrides use
+dotted paths: `train.lr=3e-4`.
 """
 
 from __future__ import annotations
@@ -41,6 +42,13 @@ def _type_name(kind) -> str:
     return getattr(kind, "__name__", str(kind))
 
 
+def _key_error(where: str, problem: str) -> ConfigError:
+    """An error about the key at `where`; load_config reads `.key` to name the file or override that set it."""
+    error = ConfigError(f"{where}: {problem}")
+    error.key = where
+    return error
+
+
 def _coerce(value, kind, where: str):
     origin = typing.get_origin(kind)
     if origin in (typing.Union, types.UnionType):
@@ -54,47 +62,47 @@ def _coerce(value, kind, where: str):
                 return _coerce(value, candidate, where)
             except ConfigError:
                 continue
-        raise ConfigError(f"{where}: expected {' or '.join(_type_name(o) for o in options)}, got {value!r}")
+        raise _key_error(where, f"expected {' or '.join(_type_name(o) for o in options)}, got {value!r}")
     if origin in (tuple, list):
         (item_kind, *_rest) = typing.get_args(kind) or (Any,)
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: expected a list, got {value!r}")
+            raise _key_error(where, f"expected a list, got {value!r}")
         items = [_coerce(item, item_kind, f"{where}[{i}]") for i, item in enumerate(value)]
         return tuple(items) if origin is tuple else items
     if kind is Any:
         return value
     if kind is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {value!r}")
+            raise _key_error(where, f"expected true or false, got {value!r}")
         return value
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer, got {value!r}")
+            raise _key_error(where, f"expected an integer, got {value!r}")
         return value
     if kind is float:
         if isinstance(value, str) and _EXPONENT_FLOAT.match(value):
             return float(value)  # YAML 1.1 reads 3e-4 (no dot) as a string
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
+            raise _key_error(where, f"expected a number, got {value!r}")
         return float(value)
     if kind is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
+            raise _key_error(where, f"expected a string, got {value!r}")
         return value
     if dataclasses.is_dataclass(kind):
         return from_dict(kind, value, where)
-    raise ConfigError(f"{where}: unsupported config type {kind!r}")
+    raise _key_error(where, f"unsupported config type {kind!r}")
 
 
 def _check_bounds(value, metadata, where: str) -> None:
     low, high, choices = metadata.get("low"), metadata.get("high"), metadata.get("choices")
     if choices is not None and value not in choices:
-        raise ConfigError(f"{where}: {value!r} is not one of {', '.join(map(repr, choices))}")
+        raise _key_error(where, f"{value!r} is not one of {', '.join(map(repr, choices))}")
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         if low is not None and value < low:
-            raise ConfigError(f"{where}: {value!r} is below the minimum {low}")
+            raise _key_error(where, f"{value!r} is below the minimum {low}")
         if high is not None and value > high:
-            raise ConfigError(f"{where}: {value!r} is above the maximum {high}")
+            raise _key_error(where, f"{value!r} is above the maximum {high}")
 
 
 def from_dict(cls: type[T], data, where: str = "") -> T:
@@ -103,14 +111,14 @@ def from_dict(cls: type[T], data, where: str = "") -> T:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ConfigError(f"{label}: expected a mapping of keys, got {data!r}")
+        raise _key_error(label, f"expected a mapping of keys, got {data!r}")
     fields = {f.name: f for f in dataclasses.fields(cls)}
     hints = typing.get_type_hints(cls)
     for key in data:
         if key not in fields:
             close = difflib.get_close_matches(str(key), fields, n=1)
             hint = f"; did you mean {(where + '.' if where else '') + close[0]!r}?" if close else ""
-            raise ConfigError(f"{(where + '.' if where else '') + str(key)}: unknown key{hint}")
+            raise _key_error((where + '.' if where else '') + str(key), f"unknown key{hint}")
     values = {}
     for name, spec in fields.items():
         path = f"{where}.{name}" if where else name
@@ -153,7 +161,7 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 
 def load_config(cls: type[T], path: str | Path | None = None, overrides: typing.Sequence[str] = ()) -> T:
-    """Load `cls` from a YAML file (or defaults) plus dotted overrides; errors name the file and key."""
+    """Load `cls` from a YAML file (or defaults) plus dotted overrides; errors name the key and the file or override."""
     tree: dict = {}
     source = "defaults"
     if path is not None:
@@ -167,13 +175,28 @@ def load_config(cls: type[T], path: str | Path | None = None, overrides: typing.
             raise ConfigError(f"{path}: not valid YAML ({error})") from None
         if not isinstance(tree, dict):
             raise ConfigError(f"{path}: the top level must be a mapping of sections")
+    # Which override last set each key path (and everything below it); other keys came from `source`.
+    override_of: dict[str, str] = {}
     for text in overrides:
         key, value = parse_override(text)
         _set_path(tree, key, value)
+        override_of = {owned: owner for owned, owner in override_of.items()
+                       if not owned.startswith(key + ".")}
+        override_of[key] = f"override {text}"
     try:
         return from_dict(cls, tree)
     except ConfigError as error:
-        raise ConfigError(f"{source}: {error}") from None
+        raise ConfigError(f"{_blame(getattr(error, 'key', ''), override_of, source)}: {error}") from None
+
+
+def _blame(key: str, override_of: dict[str, str], source: str) -> str:
+    """The override that set `key` or a section above it, else the file (or "defaults")."""
+    parts = re.sub(r"\[\d+\]", "", key).split(".")
+    for depth in range(len(parts), 0, -1):
+        owner = override_of.get(".".join(parts[:depth]))
+        if owner is not None:
+            return owner
+    return source
 
 
 def save_config(config, path: str | Path) -> None:
@@ -192,3 +215,12 @@ def describe(cls, prefix: str = "", instance=None) -> list[tuple[str, str, str]]
         else:
             rows.append((path, repr(value), spec.metadata.get("help", "")))
     return rows
+
+
+def reject_flag_overrides(overrides: typing.Sequence[str], flags: dict[str, str]) -> None:
+    """A ConfigError for an override of a key that a command sets from its own flag (which would
+    silently win over, or lose to, the override): `flags` maps such keys to their flag."""
+    for text in overrides:
+        key = parse_override(text)[0]
+        if key in flags:
+            raise ConfigError(f"override {text!r}: set {key} with {flags[key]}")

@@ -58,8 +58,27 @@ def test_exponent_numbers_without_a_dot_are_numbers():
 def test_cli_rejects_a_bad_config_with_one_line(tmp_path, capsys):
     assert main(["train", "--config", str(CI), "--run-dir", str(tmp_path / "run"), "ppo.lrr=1e-3"]) == 2
     error = capsys.readouterr().err.strip()
-    assert "ppo.lrr: unknown key; did you mean 'ppo.lr'?" in error and error.count("\n") == 0
+    # the bad key came from the command line, not from ci.yaml
+    assert error == "colmar: error: override ppo.lrr=1e-3: ppo.lrr: unknown key; did you mean 'ppo.lr'?"
     assert not (tmp_path / "run").exists()  # failed before any work
+    assert main(["config", "ppo.lrr=1"]) == 2
+    assert capsys.readouterr().err.strip() == \
+        "colmar: error: override ppo.lrr=1: ppo.lrr: unknown key; did you mean 'ppo.lr'?"
+
+
+def test_config_errors_name_the_file_or_the_override_that_set_the_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ppo:\n  lr: -1\n")
+    with pytest.raises(ConfigError, match=r"^.*bad\.yaml: ppo\.lr: -1\.0 is below the minimum"):
+        load_config(ExperimentConfig, bad, ["env.num_agents=2"])
+    assert load_config(ExperimentConfig, bad, ["ppo.lr=0.1"]).ppo.lr == 0.1  # an override may mend the file
+    with pytest.raises(ConfigError, match=r"^override env\.num_agents=9: env\.num_agents: 9 is above the maximum"):
+        load_config(ExperimentConfig, CI, ["env.num_agents=9"])
+    with pytest.raises(ConfigError, match=r"^override ppo=\{lrr: 1\}: ppo\.lrr: unknown key"):
+        load_config(ExperimentConfig, CI, ["ppo.lr=0.1", "ppo={lrr: 1}"])  # a section replaced by a later override
+    bad.write_text("ppo:\n  lrr: 1\n")
+    with pytest.raises(ConfigError, match=r"^.*bad\.yaml: ppo\.lrr: unknown key"):
+        load_config(ExperimentConfig, bad, ["ppo.lr=0.1"])
 
 
 def test_default_config_holds_the_paper_settings():
