@@ -14,6 +14,8 @@ import pytest
 import trimesh
 from scipy import ndimage
 
+from colmar.cli import main
+from colmar.errors import SceneError
 from colmar.scenes.procedural import (
     EVAL_SEED_START,
     TRAIN_SEED_START,
@@ -265,16 +267,31 @@ def test_seed_splits_are_disjoint_ranges():
 
 
 @pytest.mark.parametrize(
-    "call, value",
+    "call, message",
     [
-        (lambda: generate_procedural_mesh(-1), "-1"),
-        (lambda: generate_procedural_mesh(0, n_rooms=0), "0"),
-        (lambda: generate_procedural_mesh(0, n_rooms=9), "9"),
-        (lambda: train_seeds(0), "0"),
-        (lambda: eval_seeds(-3), "-3"),
-        (lambda: train_seeds(EVAL_SEED_START + 1), str(EVAL_SEED_START + 1)),
+        (lambda: generate_procedural_mesh(-1), "seed must be >= 0, got -1"),
+        (lambda: generate_procedural_mesh(0, n_rooms=0), "room count must be 1-8, got 0"),
+        (lambda: generate_procedural_mesh(0, n_rooms=9), "room count must be 1-8, got 9"),
+        (lambda: train_seeds(0), "seed count must be >= 1, got 0"),
+        (lambda: eval_seeds(-3), "seed count must be >= 1, got -3"),
+        (lambda: train_seeds(EVAL_SEED_START + 1), f"seed count {EVAL_SEED_START + 1} would run into the next split"),
     ],
 )
-def test_bad_input_raises_value_error_naming_the_value(call, value):
-    with pytest.raises(ValueError, match=value):
+def test_bad_input_raises_scene_error_naming_the_value_and_the_range(call, message):
+    with pytest.raises(SceneError, match=message):
         call()
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--seed", "1", "--rooms", "0"], "procedural room count must be 1-8, got 0"),
+        (["--seed", "1", "--rooms", "50"], "procedural room count must be 1-8, got 50"),
+        (["--seed", "-1"], "procedural seed must be >= 0, got -1"),
+    ],
+)
+def test_cli_generate_rejects_bad_rooms_and_seeds_with_one_line(flags, message, tmp_path, capsys):
+    out = tmp_path / "scene.ply"
+    assert main(["scenes", "generate", *flags, "--out", str(out)]) == 2
+    assert capsys.readouterr().err.strip() == f"colmar: error: {message}"
+    assert not out.exists()  # failed before writing anything

@@ -162,7 +162,11 @@ def test_scene_spec_grammar(tmp_path):
     assert len(parse_scene_specs(f"procedural:1,{path},procedural-eval:2")) == 4
     for bad, message in [("procedural:x", "seed must be an integer"), ("procedural-eval:0", "COUNT"),
                          (str(tmp_path / "nope.ply"), "no such file"), (f"{path}:color=red", "unknown option"),
-                         (f"{path}:scale=big", "scale must be a number"), ("procedural:1:size=3", "unknown option")]:
+                         (f"{path}:scale=big", "scale must be a number"), ("procedural:1:size=3", "unknown option"),
+                         ("procedural:1:rooms=0", r"'procedural:1:rooms=0': rooms must be 1-8, got 0"),
+                         ("procedural:1:rooms=50", "rooms must be 1-8, got 50"),
+                         ("procedural:-1", r"'procedural:-1': seed must be >= 0, got -1"),
+                         ("procedural-train:2000000", r"'procedural-train:2000000': seed count 2000000 would run")]:
         with pytest.raises(SceneError, match=message):
             parse_scene_spec(bad)
 
@@ -179,6 +183,9 @@ def test_cli_scenes_info_json_and_errors(tmp_path, capsys):
     assert main(["scenes", "info", str(tmp_path / "missing.ply")]) == 2
     error = capsys.readouterr().err.strip()
     assert error.count("\n") == 0 and "missing.ply" in error
+    assert main(["scenes", "info", "procedural:1:rooms=0"]) == 2  # one line, not a traceback
+    assert capsys.readouterr().err.strip() == \
+        "colmar: error: scene spec 'procedural:1:rooms=0': rooms must be 1-8, got 0"
 
 
 def test_cli_help_runs_without_heavy_imports():

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from colmar.errors import SceneError
+
 TRAIN_SEED_START = 0
 EVAL_SEED_START = 1_000_000
 
@@ -197,23 +199,23 @@ def eval_seeds(count: int) -> list[int]:
 def _seed_range(start: int, count: int, limit: int | None) -> list[int]:
     count = operator.index(count)
     if count < 1:
-        raise ValueError(f"seed count must be >= 1, got {count}")
+        raise SceneError(f"seed count must be >= 1, got {count}")
     if limit is not None and count > limit:
-        raise ValueError(f"seed count {count} would run into the next split (at most {limit})")
+        raise SceneError(f"seed count {count} would run into the next split (at most {limit})")
     return list(range(start, start + count))
 
 
 def _validated_seed(seed: int) -> int:
     seed = operator.index(seed)
     if seed < 0:
-        raise ValueError(f"seed must be >= 0, got {seed}")
+        raise SceneError(f"procedural seed must be >= 0, got {seed}")
     return seed
 
 
 def _validated_room_count(n_rooms: int) -> int:
     n_rooms = operator.index(n_rooms)
     if not MIN_ROOMS <= n_rooms <= MAX_ROOMS:
-        raise ValueError(f"n_rooms must be in {MIN_ROOMS}..{MAX_ROOMS}, got {n_rooms}")
+        raise SceneError(f"procedural room count must be {MIN_ROOMS}-{MAX_ROOMS}, got {n_rooms}")
     return n_rooms
 
 

@@ -46,13 +46,16 @@ def _procedural(spec: str, body: str) -> list[SceneSource]:
     seed_text, *options = body.split(":")
     seed = _int_value(seed_text, "seed", spec)
     if seed < 0:
-        raise SceneError(f"scene spec {spec!r}: seed must be >= 0")
+        raise SceneError(f"scene spec {spec!r}: seed must be >= 0, got {seed}")
     rooms = None
     for option in options:
         key, _, value = option.partition("=")
         if key != "rooms":
             raise SceneError(f"scene spec {spec!r}: unknown option {key!r} (procedural takes rooms=N)")
         rooms = _int_value(value, "rooms", spec)
+        if not procedural.MIN_ROOMS <= rooms <= procedural.MAX_ROOMS:
+            raise SceneError(f"scene spec {spec!r}: rooms must be {procedural.MIN_ROOMS}-{procedural.MAX_ROOMS}, "
+                             f"got {rooms}")
     return [SceneSource("procedural", spec if rooms else f"procedural:{seed}", seed=seed, rooms=rooms)]
 
 
@@ -60,7 +63,11 @@ def _split(spec: str, body: str, seeds) -> list[SceneSource]:
     count = _int_value(body, "COUNT", spec)
     if count < 1:
         raise SceneError(f"scene spec {spec!r}: COUNT must be >= 1")
-    return [SceneSource("procedural", f"procedural:{seed}", seed=seed) for seed in seeds(count)]
+    try:
+        split_seeds = seeds(count)
+    except SceneError as error:  # COUNT past the end of the split
+        raise SceneError(f"scene spec {spec!r}: {error}") from None
+    return [SceneSource("procedural", f"procedural:{seed}", seed=seed) for seed in split_seeds]
 
 
 def _path_options(spec: str) -> tuple[str, str | None, float | None]:
