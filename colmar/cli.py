@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+from pathlib import Path
 
 from colmar.errors import ColmarError
 
@@ -288,12 +290,28 @@ def _scenes_info(args) -> int:
     return 0
 
 
+def _check_output_folder(path, option: str) -> None:
+    """Before any work: `path` is a folder, or one can be made there (results are never lost to a bad --out)."""
+    if path is None:
+        return
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ColmarError(f"{option} {path}: exists and is not a folder")
+    ancestor = path
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ColmarError(f"{option} {path}: cannot be written ({ancestor} is not a writable folder)")
+
+
 def _scenes_generate(args) -> int:
     import trimesh
 
     from colmar.scenes.procedural import generate_procedural_mesh
 
+    _check_output_folder(Path(args.out).parent, "--out")
     mesh = generate_procedural_mesh(args.seed, n_rooms=args.rooms)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "wb") as handle:
         handle.write(trimesh.exchange.ply.export_ply(mesh, encoding="binary"))
     print(f"wrote {args.out}: {len(mesh.faces):,} triangles")
@@ -328,11 +346,14 @@ def _plot(args) -> int:
 def _rollout(args) -> int:
     from rich.progress import Progress
 
-    from colmar.config import load_config
+    from colmar.config import load_config, reject_flag_overrides
     from colmar.env import EnvConfig
     from colmar.rollout import run_episode
     from colmar.scenes.spec import parse_scene_spec
 
+    _check_output_folder(args.save_episode, "--save-episode")
+    _check_output_folder(args.figures, "--figures")
+    reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
     overrides = [*args.overrides, f"num_agents={args.agents}", f"budget={args.budget}"]
     config = load_config(EnvConfig, None, overrides)
     source = parse_scene_spec(args.scene, args.up_axis, args.scale)[0]
@@ -350,10 +371,12 @@ def _rollout(args) -> int:
 
 
 def _evaluate(args) -> int:
-    from colmar.config import load_config
+    from colmar.config import load_config, reject_flag_overrides
     from colmar.env import EnvConfig
     from colmar.eval import run_evaluation
 
+    _check_output_folder(args.out, "--out")
+    reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
     config = load_config(EnvConfig, None, list(args.overrides))
     result = run_evaluation(args.methods, args.scenes, args.agents, args.budget, args.seeds, args.out,
                             workers=args.workers, config=config, show_progress=not args.quiet,
@@ -374,6 +397,7 @@ def _reconstruct(args) -> int:
 
     from colmar.splat.reconstruct import reconstruct_episode
 
+    _check_output_folder(args.out, "--out")
     with Progress(transient=True) as progress:
         task = progress.add_task("fitting 3DGS", total=args.iterations)
         result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,

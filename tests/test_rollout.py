@@ -38,6 +38,25 @@ def test_rollout_json_row_and_saved_episode(tmp_path, capsys):
         assert len(cloud["points"]) > 100
 
 
+def test_outputs_and_flag_keys_are_checked_before_any_episode(tmp_path, capsys):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("results must not be lost to this")
+    small = ["--scene", "procedural:3:rooms=1", "--budget", "2"]
+    for command, message in [
+            (["rollout", *small, "--save-episode", str(a_file)], f"--save-episode {a_file}: exists and is not a folder"),
+            (["rollout", *small, "--figures", str(a_file / "figs")],
+             f"--figures {a_file / 'figs'}: cannot be written ({a_file} is not a writable folder)"),
+            (["rollout", *small, "budget=5"], "override 'budget=5': set budget with --budget"),
+            (["evaluate", "--methods", "random", "--scenes", "procedural:3:rooms=1", "--budget", "2", "--seeds", "1",
+              "--out", str(a_file), "--quiet"], f"--out {a_file}: exists and is not a folder"),
+            (["evaluate", "--methods", "random", "--out", str(tmp_path / "ev"), "num_agents=3"],
+             "override 'num_agents=3': set num_agents with --agents"),
+            (["reconstruct", str(tmp_path), "--out", str(a_file)], f"--out {a_file}: exists and is not a folder")]:
+        assert main(command) == 2, command
+        assert message in capsys.readouterr().err
+    assert a_file.read_text() == "results must not be lost to this" and not (tmp_path / "ev").exists()
+
+
 def test_same_seed_same_row(capsys):
     command = ["rollout", "--method", "random", "--scene", "procedural:3:rooms=1", "--budget", "5", "--json",
                "sensor.width=32", "sensor.height=32", "observation.map_size=32"]
@@ -121,8 +140,10 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
         one_view = {key: arrays[key][:1] for key in arrays.files}
     np.savez(tmp_path / "one_view.npz", **one_view)
     for name, broken, message in [
-            ("views.npz", good["views.npz"][:500], f"{views}: unreadable (BadZipFile"),
-            ("test_views.npz", good["test_views.npz"][:500], f"{test}: unreadable (BadZipFile"),
+            ("views.npz", good["views.npz"][:500], f"{views}: unreadable (corrupt, truncated or not an .npz "
+                                                   f"archive: BadZipFile)"),
+            ("views.npz", b"some text", f"{views}: unreadable (corrupt, truncated or not an .npz archive: ValueError)"),
+            ("test_views.npz", good["test_views.npz"][:500], f"{test}: unreadable (corrupt, truncated"),
             ("test_views.npz", (tmp_path / "one_view.npz").read_bytes(), f"{test}: 1 test views, expected 32"),
             ("episode.json", b"{not json", f"{meta}: unreadable episode metadata (JSONDecodeError"),
             ("episode.json", b'{"camera": {}}', f"{meta}: unreadable episode metadata (KeyError: 'no scene, env_config")]:
@@ -130,6 +151,7 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
         assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--max-seconds", "20"]) == 2
         err = capsys.readouterr().err
         assert message in err, err
+        assert "allow_pickle" not in err  # numpy's advice to load a foreign file unsafely is not passed on
         assert not (tmp_path / "out").exists()  # stopped before the fit, which creates it
         (episode / name).write_bytes(good[name])
     if not torch.cuda.is_available():

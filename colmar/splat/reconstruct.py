@@ -87,9 +87,12 @@ def _load_arrays(path: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
     try:
         with np.load(path) as arrays:
             return [arrays[key] for key in keys]
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as error:
-        raise ColmarError(f"{path}: unreadable ({type(error).__name__}: {error}); it needs the arrays "
-                          f"{', '.join(keys)}") from error
+    except KeyError as error:
+        raise ColmarError(f"{path}: no array {error}; it needs the arrays {', '.join(keys)}") from error
+    except (OSError, ValueError, zipfile.BadZipFile) as error:
+        # numpy's own text for a foreign file advises allow_pickle (an unsafe load): not passed on.
+        raise ColmarError(f"{path}: unreadable (corrupt, truncated or not an .npz archive: {type(error).__name__}); "
+                          f"it needs the arrays {', '.join(keys)}") from error
 
 
 def _save_grid(path: Path, tiles: list[np.ndarray], columns: int) -> None:
@@ -123,13 +126,10 @@ def _error_tiles(rendered: np.ndarray, views: list, unseen_surface: np.ndarray) 
 def fit_config(iterations: int = 3000, max_seconds: float | None = None, overrides=()):
     """The `SplatFitConfig` of a reconstruction: its defaults, `key=value` overrides of its fields
     (validated: an unknown key or a wrong type is a ConfigError naming it), then the run length."""
-    from colmar.config import load_config, parse_override
+    from colmar.config import load_config, reject_flag_overrides
     from colmar.splat.fit import SplatFitConfig
 
-    for text in overrides:
-        key = parse_override(text)[0]
-        if key in ("iterations", "max_seconds"):
-            raise ConfigError(f"override {text!r}: set {key} with --{key.replace('_', '-')}")
+    reject_flag_overrides(overrides, {"iterations": "--iterations", "max_seconds": "--max-seconds"})
     if iterations < 1:
         raise ConfigError(f"--iterations {iterations}: a fit needs at least 1 step")
     if max_seconds is not None and not max_seconds > 0:

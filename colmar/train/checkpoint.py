@@ -74,8 +74,9 @@ def load_checkpoint(path: str | Path) -> dict:
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:  # truncated zip, foreign pickle, random bytes...
-        raise CheckpointError(f"{path}: not a readable COLMAR checkpoint ({type(error).__name__}: "
-                              f"{str(error).splitlines()[0][:200]})") from None
+        # torch's own text advises weights_only=False (an unsafe load) and runs to many lines: not passed on.
+        raise CheckpointError(f"{path}: not a readable COLMAR checkpoint (corrupt, truncated or not a torch "
+                              f"file: {type(error).__name__})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a COLMAR checkpoint (expected format {FORMAT!r})")
     return payload
