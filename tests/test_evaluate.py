@@ -85,6 +85,20 @@ def test_unknown_and_checkpoint_methods_fail_clearly(tmp_path, capsys):
     assert not (tmp_path / "results.jsonl").exists()
 
 
+@pytest.mark.parametrize("flags, message", [
+    (["--seeds", "0,-1"], "--seeds: seeds must be >= 0, got -1"),
+    (["--seeds", "-1"], "--seeds: need at least one seed, got -1"),
+])
+def test_negative_seeds_fail_before_any_episode(flags, message, tmp_path, capsys):
+    defaults = {"--methods": "random", "--scenes": "procedural:1", "--budget": "2", "--seeds": "1"}
+    defaults.update(zip(flags[::2], flags[1::2]))
+    args = ["evaluate", *(part for flag, value in defaults.items() for part in (flag, value))]
+    out = tmp_path / "out"
+    assert main([*args, "--out", str(out), "--quiet"]) == 2
+    assert capsys.readouterr().err.strip() == f"colmar: error: {message}"
+    assert not out.exists()  # failed before any episode
+
+
 def section(tables: str, title: str) -> str:
     """The text of `## title` up to the next `## ` heading."""
     return tables.split(f"## {title}\n", 1)[1].split("\n## ", 1)[0]

@@ -72,7 +72,11 @@ def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
         return list(range(count))
     if isinstance(text, int):
         return list(range(text))
-    return parse_int_list(text, "--seeds")
+    seeds = parse_int_list(text, "--seeds")
+    for seed in seeds:
+        if seed < 0:
+            raise ColmarError(f"--seeds: seeds must be >= 0, got {seed}")
+    return seeds
 
 
 def parse_methods(text: str | Sequence[str]) -> list[str]:
