@@ -49,7 +49,7 @@ class EpisodeRecorder:
         self.steps.append(np.full(len(env.poses), len(self.steps)))
 
     def save(self, folder: str | Path, row: dict, source) -> Path:
-        from colmar.splat.testviews import TEST_VIEW_COUNT, TEST_VIEW_SEED, render_test_views
+        from colmar.splat.testviews import render_test_views
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -62,7 +62,7 @@ class EpisodeRecorder:
         self.env.team_map.tsdf.extract_mesh().export(folder / "tsdf_mesh.ply")
         # The scene's held-out views (policy-independent) go with the episode, so a reconstruction
         # needs neither the scene mesh nor a renderer.
-        test = render_test_views(self.env.scene, self.camera, TEST_VIEW_COUNT, TEST_VIEW_SEED, SAVED_VIEW_SUPERSAMPLE)
+        test = render_test_views(self.env.scene, self.camera, supersample=SAVED_VIEW_SUPERSAMPLE)
         np.savez_compressed(folder / "test_views.npz", rgb=np.stack([view[0] for view in test]),
                             depth=np.stack([view[1] for view in test]), extrinsics=np.stack([view[2] for view in test]))
         meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,

@@ -2,7 +2,7 @@
 # What deploy/gpu_check.sh needs on a GPU machine that has torch but not COLMAR's environment and
 # no package index (the lent device: Python 3.12, torch 2.11+cu130, no Open3D, no Ray): the
 # pure-Python wheels the CUDA paths import, the LPIPS weights, and a saved living-room episode
-# (frontier, N = 2, T = 100; the CPU fit of it scores 25.18 dB, docs/results.md). About 20 MB,
+# (frontier, N = 2, T = 100; the CPU fit of it scores 25.18 dB, docs/results.md). About 25 MB,
 # written to device-bundle/ (ignored by git), so it travels with a device call's `carry`.
 # Run here (it uses .venv and ../shared/scenes):  bash deploy/gpu_bundle.sh
 set -euo pipefail
@@ -11,10 +11,12 @@ PY=${PY:-.venv/bin/python}
 BUNDLE=${BUNDLE:-device-bundle}
 rm -rf "$BUNDLE"
 mkdir -p "$BUNDLE/wheels"
-# Pure-Python wheels only (py3-none-any), at the pinned versions, so they install on any CPython 3.
-"$PY" -m pip download --quiet --no-deps --only-binary :all: -c deploy/constraints.txt -d "$BUNDLE/wheels" \
-  gsplat trimesh gymnasium farama-notifications
-cp "$("$PY" -c 'from colmar.splat.metrics import lpips_weights_path; print(lpips_weights_path())')" "$BUNDLE/alexnet.ckpt"
+# Pure-Python wheels only (py3-none-any, enforced by --platform any), at the pinned versions, for
+# the device's CPython 3.12.
+"$PY" -m pip download --quiet --no-deps --only-binary :all: --platform any --implementation py --python-version 3.12 \
+  -c deploy/constraints.txt -d "$BUNDLE/wheels" gsplat trimesh gymnasium farama-notifications
+weights=$("$PY" -c 'from colmar.splat.metrics import lpips_weights_path; print(lpips_weights_path())')
+cp "$weights" "$BUNDLE/alexnet.ckpt"
 RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 "$PY" -m colmar rollout --method frontier --scene ../shared/scenes/living-room.ply \
   --up-axis y --agents 2 --budget 100 --save-episode "$BUNDLE/episode" end_without_frontier=false --json
 du -sh "$BUNDLE"

@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
-# The CUDA paths on a machine with an NVIDIA GPU: build gsplat's kernels ahead (its first use
-# compiles them, which takes minutes), run the GPU tests (gsplat vs the CPU rasterizer, a fit on
-# both backends, the CUDA learner), then the full 3000-step gsplat fit of the bundle's episode,
-# whose JSON line is compared with the CPU fit's 25.18 dB (docs/results.md).
+# The CUDA paths on a machine with an NVIDIA GPU, in three stages (STAGES, default all three, so a
+# machine with a per-command time limit can run them as separate calls):
+#   build  gsplat's kernels, ahead (its first use compiles them, which takes minutes), timed;
+#   test   the GPU tests: gsplat vs the CPU rasterizer, a 300-step fit on both backends within
+#          0.5 dB, the CUDA learner;
+#   fit    the full 3000-step gsplat fit of the bundle's living-room episode; its PSNR must be
+#          within 0.5 dB of the CPU fit's CPU_PSNR (25.1781 dB, docs/results.md).
+# Everything it writes goes to RESULTS (gpu.txt, pytest.txt, reconstruct-gsplat.{json,err}, the fit).
 #
-# In COLMAR's own environment:  bash deploy/gpu_check.sh
+# In COLMAR's own environment:  bash deploy/gpu_check.sh  (the fit stage needs an episode:
+#   COLMAR_GPU_EPISODE=DIR, or the bundle below)
 # On a machine with torch but nothing else (the lent device, no package index): make the bundle
 # here with deploy/gpu_bundle.sh, carry device-bundle/, and run there
 #   PY=python3 RESULTS=$OUT bash deploy/gpu_check.sh
-# The bundle's wheels go to device-bundle/site (PYTHONPATH); tests that need Open3D are left out.
+# The bundle's wheels are installed to device-bundle/site (PYTHONPATH); tests that need Open3D are left out.
 #
 # nvcc: the machine's CUDA toolkit, or the PyPI wheels of torch's CUDA version (torch 2.15 is
 # cu13.2: pip install "nvidia-cuda-nvcc==13.2.*", which pulls nvidia-nvvm and nvidia-cuda-crt;
@@ -16,16 +21,20 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
-BUNDLE=${BUNDLE:-device-bundle}
-RESULTS=${RESULTS:-gpu-check-results}
+BUNDLE=$(realpath -m "${BUNDLE:-device-bundle}")
+RESULTS=$(realpath -m "${RESULTS:-gpu-check-results}")
+STAGES=${STAGES:-build test fit}
+CPU_PSNR=${CPU_PSNR:-25.1781}
 export TORCH_CUDA_ARCH_LIST=${TORCH_CUDA_ARCH_LIST:-9.0}  # H100/H200 (sm_90)
 if [ -d "$BUNDLE/wheels" ]; then
   if ! "$PY" -c "import gsplat" 2>/dev/null; then
-    [ -d "$BUNDLE/site" ] || "$PY" -m pip install --quiet --no-index --no-deps --target "$BUNDLE/site" "$BUNDLE"/wheels/*.whl
-    export PYTHONPATH="$PWD/$BUNDLE/site${PYTHONPATH:+:$PYTHONPATH}"
+    # A fresh install each run: a site/ left by an earlier bundle must not shadow this one's wheels.
+    rm -rf "$BUNDLE/site"
+    "$PY" -m pip install --quiet --no-index --no-deps --target "$BUNDLE/site" "$BUNDLE"/wheels/*.whl
+    export PYTHONPATH="$BUNDLE/site${PYTHONPATH:+:$PYTHONPATH}"
   fi
-  export COLMAR_LPIPS_WEIGHTS=${COLMAR_LPIPS_WEIGHTS:-$PWD/$BUNDLE/alexnet.ckpt}
-  export COLMAR_GPU_EPISODE=${COLMAR_GPU_EPISODE:-$PWD/$BUNDLE/episode}
+  export COLMAR_LPIPS_WEIGHTS=${COLMAR_LPIPS_WEIGHTS:-$BUNDLE/alexnet.ckpt}
+  export COLMAR_GPU_EPISODE=${COLMAR_GPU_EPISODE:-$BUNDLE/episode}
 fi
 if ! command -v nvcc >/dev/null; then
   wheel_cuda=$("$PY" -c "import nvidia, pathlib; print(next((str(p / 'cu13') for p in map(pathlib.Path, nvidia.__path__) if (p / 'cu13/bin/nvcc').exists()), ''))" 2>/dev/null || true)
@@ -33,18 +42,33 @@ if ! command -v nvcc >/dev/null; then
 fi
 command -v nvcc >/dev/null || { echo "gpu_check: no nvcc; install a CUDA toolkit or pip install \"nvidia-cuda-nvcc==13.2.*\"" >&2; exit 2; }
 mkdir -p "$RESULTS"
-nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv | tee "$RESULTS/gpu.txt"
-"$PY" -c "import torch; print('torch', torch.__version__, 'cuda', torch.version.cuda)" | tee -a "$RESULTS/gpu.txt"
-start=$(date +%s)
-"$PY" -c "import gsplat.cuda._backend as b; assert b._C is not None, 'gsplat kernels did not build'"
-echo "gsplat kernels built in $(( $(date +%s) - start )) s" | tee -a "$RESULTS/gpu.txt"
-tests=(tests/test_splat_gpu.py)
-# The CUDA learner test imports gymnasium but not Open3D; the rest of the suite needs COLMAR's environment.
-"$PY" -c "import gymnasium" 2>/dev/null && tests+=("tests/test_ppo.py::test_learner_on_cuda_matches_cpu_and_checkpoints_to_cpu")
 status=0
-"$PY" -m pytest -q -p no:cacheprovider "${tests[@]}" "$@" 2>&1 | tee "$RESULTS/pytest.txt" || status=1
-if [ -n "${COLMAR_GPU_EPISODE:-}" ]; then
-  "$PY" -m colmar reconstruct "$COLMAR_GPU_EPISODE" --out "$RESULTS/reconstruct-gsplat" --backend gsplat --json \
-    | tail -1 | tee "$RESULTS/reconstruct-gsplat.json" || status=1
+if [[ " $STAGES " == *" build "* ]]; then
+  nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv | tee "$RESULTS/gpu.txt"
+  "$PY" -c "import torch; print('torch', torch.__version__, 'cuda', torch.version.cuda)" | tee -a "$RESULTS/gpu.txt"
+  start=$(date +%s)
+  "$PY" -c "import gsplat.cuda._backend as b; assert b._C is not None, 'gsplat kernels did not build'"
+  echo "gsplat kernels built in $(( $(date +%s) - start )) s" | tee -a "$RESULTS/gpu.txt"
+fi
+if [[ " $STAGES " == *" test "* ]]; then
+  tests=(tests/test_splat_gpu.py)
+  # The CUDA learner test imports gymnasium but not Open3D; the rest of the suite needs COLMAR's environment.
+  "$PY" -c "import gymnasium" 2>/dev/null && tests+=("tests/test_ppo.py::test_learner_on_cuda_matches_cpu_and_checkpoints_to_cpu")
+  "$PY" -m pytest -q -p no:cacheprovider "${tests[@]}" "$@" 2>&1 | tee "$RESULTS/pytest.txt" || status=1
+fi
+if [[ " $STAGES " == *" fit "* ]]; then
+  if [ -z "${COLMAR_GPU_EPISODE:-}" ]; then
+    echo "gpu_check: fit stage skipped: no episode (set COLMAR_GPU_EPISODE, or make the bundle)" >&2
+    status=1
+  elif "$PY" -m colmar reconstruct "$COLMAR_GPU_EPISODE" --out "$RESULTS/reconstruct-gsplat" --backend gsplat --json \
+      2> "$RESULTS/reconstruct-gsplat.err" | tail -1 > "$RESULTS/reconstruct-gsplat.json"; then
+    cat "$RESULTS/reconstruct-gsplat.json"
+    "$PY" -c "import json, sys; gpu = json.load(open(sys.argv[1]))['psnr']; cpu = float(sys.argv[2])
+print(f'gsplat {gpu:.4f} dB, CPU {cpu:.4f} dB, difference {gpu - cpu:+.4f} dB (expected within 0.5)')
+sys.exit(abs(gpu - cpu) >= 0.5)" "$RESULTS/reconstruct-gsplat.json" "$CPU_PSNR" | tee "$RESULTS/psnr-difference.txt" || status=1
+  else
+    tail -5 "$RESULTS/reconstruct-gsplat.err" >&2
+    status=1
+  fi
 fi
 exit $status

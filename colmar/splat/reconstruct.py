@@ -64,7 +64,7 @@ def episode_test_views(folder: Path, meta: dict, camera: PinholeCamera) -> list:
     holds all its reconstruction needs, e.g. on a GPU machine without the scene mesh or Open3D),
     or, for an episode saved without them, rendered from its scene mesh, which must then be where
     episode.json says."""
-    from colmar.splat.testviews import TEST_VIEW_COUNT, TEST_VIEW_SEED, render_test_views
+    from colmar.splat.testviews import TEST_VIEW_COUNT, render_test_views
 
     path = folder / "test_views.npz"
     if path.is_file():
@@ -80,7 +80,7 @@ def episode_test_views(folder: Path, meta: dict, camera: PinholeCamera) -> list:
     scene = SceneSource(**meta["scene"]).load(SceneParams(agent_radius=env_config["agent_radius"],
                                                           cell_size=env_config["map"]["cell_size"]))
     # Episodes saved before the views were supersampled have no "supersample": one ray per pixel.
-    return render_test_views(scene, camera, TEST_VIEW_COUNT, TEST_VIEW_SEED, supersample=meta.get("supersample", 1))
+    return render_test_views(scene, camera, supersample=meta.get("supersample", 1))
 
 
 def _load_arrays(path: Path, keys: tuple[str, ...]) -> list[np.ndarray]:

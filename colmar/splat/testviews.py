@@ -27,12 +27,12 @@ TEST_VIEW_SEED = 0
 MIN_VALID = 0.8
 MIN_MEDIAN_DEPTH = 1.0
 MAX_PITCH = np.deg2rad(20.0)
-MIN_SEPARATION = 0.3  # metres between chosen view positions, relaxed when the volume is small
+MIN_SEPARATION = 0.3  # metres between chosen view positions
 CANDIDATES_PER_ROUND = 64
 ROUNDS = 16
 
 
-def test_views(scene, camera: PinholeCamera, count: int = 8, seed: int = 0) -> np.ndarray:
+def test_views(scene, camera: PinholeCamera, count: int = TEST_VIEW_COUNT, seed: int = TEST_VIEW_SEED) -> np.ndarray:
     """(count, 4, 4) float64 world->camera extrinsics of the scene's held-out views (seeded)."""
     if count <= 0:
         return np.zeros((0, 4, 4))
@@ -64,7 +64,8 @@ def test_views(scene, camera: PinholeCamera, count: int = 8, seed: int = 0) -> n
 test_views.__test__ = False  # not a pytest test, whatever imports it
 
 
-def render_test_views(scene, camera: PinholeCamera, count: int = 8, seed: int = 0, supersample: int = 1) -> list:
+def render_test_views(scene, camera: PinholeCamera, count: int = TEST_VIEW_COUNT, seed: int = TEST_VIEW_SEED,
+                      supersample: int = 1) -> list:
     """GT views [(rgb uint8 HxWx3, depth float32 HxW, extrinsic 4x4, camera)] of `test_views`,
     rendered as the episode's views were (`supersample`: see MeshRenderer.render)."""
     extrinsics = test_views(scene, camera, count, seed)
