@@ -88,8 +88,15 @@ def test_unknown_and_checkpoint_methods_fail_clearly(tmp_path, capsys):
 @pytest.mark.parametrize("flags, message", [
     (["--seeds", "0,-1"], "--seeds: seeds must be >= 0, got -1"),
     (["--seeds", "-1"], "--seeds: need at least one seed, got -1"),
+    (["--methods", "random,random"], "--methods: 'random' is listed twice; each value may appear once"),
+    (["--seeds", "0,0"], "--seeds: 0 is listed twice; each value may appear once"),
+    (["--agents", "1,1"], "--agents: 1 is listed twice; each value may appear once"),
+    (["--budget", "2,2"], "--budget: 2 is listed twice; each value may appear once"),
+    (["--scenes", "procedural:1,procedural-train:2"], "--scenes: 'procedural:1' is listed twice; each value may "
+                                                      "appear once"),
 ])
-def test_negative_seeds_fail_before_any_episode(flags, message, tmp_path, capsys):
+def test_negative_seeds_and_repeated_values_fail_before_any_episode(flags, message, tmp_path, capsys):
+    # a repeat would run the same episodes twice and report them as independent (a smaller standard error)
     defaults = {"--methods": "random", "--scenes": "procedural:1", "--budget": "2", "--seeds": "1"}
     defaults.update(zip(flags[::2], flags[1::2]))
     args = ["evaluate", *(part for flag, value in defaults.items() for part in (flag, value))]

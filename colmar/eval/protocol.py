@@ -49,29 +49,37 @@ class Episode:
     seed: int
 
 
+def _without_repeats(values: list, what: str, shown: Callable = lambda value: value) -> list:
+    """A repeated value would count the same episodes twice and shrink the standard errors."""
+    seen = set()
+    for value in values:
+        if value in seen:
+            raise ColmarError(f"{what}: {shown(value)!r} is listed twice; each value may appear once")
+        seen.add(value)
+    return values
+
+
 def parse_int_list(text: str | int | Sequence[int], what: str) -> list[int]:
     if isinstance(text, int):
         return [text]
     if not isinstance(text, str):
-        return [int(v) for v in text]
+        return _without_repeats([int(v) for v in text], what)
     try:
         values = [int(part) for part in text.split(",") if part.strip()]
     except ValueError:
         raise ColmarError(f"{what}: expected integers separated by commas, got {text!r}") from None
     if not values:
         raise ColmarError(f"{what}: empty list")
-    return values
+    return _without_repeats(values, what)
 
 
 def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
     """`3` means seeds 0, 1, 2; a comma list (`0,5,7`) is taken as it is."""
-    if isinstance(text, str) and "," not in text:
+    if isinstance(text, (str, int)) and "," not in str(text):
         count = parse_int_list(text, "--seeds")[0]
         if count < 1:
             raise ColmarError(f"--seeds: need at least one seed, got {count}")
         return list(range(count))
-    if isinstance(text, int):
-        return list(range(text))
     seeds = parse_int_list(text, "--seeds")
     for seed in seeds:
         if seed < 0:
@@ -85,7 +93,14 @@ def parse_methods(text: str | Sequence[str]) -> list[str]:
         raise ColmarError("--methods: empty list")
     for method in methods:
         check_method(method)
-    return methods
+    return _without_repeats(methods, "--methods")
+
+
+def parse_scenes(text: str) -> list[SceneSource]:
+    sources = parse_scene_specs(text)
+    if not sources:
+        raise ColmarError("--scenes: empty list")
+    return _without_repeats(sources, "--scenes", lambda source: source.name)
 
 
 def plan_episodes(methods: Sequence[str], sources: Sequence[SceneSource], agents: Sequence[int],
@@ -373,7 +388,7 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
                    config: EnvConfig | None = None, show_progress: bool = True, figures: bool = True) -> dict:
     """Run the protocol and write its files; returns {"paths": ..., "summary": ..., "rows": ...}."""
     methods = parse_methods(methods)
-    sources = parse_scene_specs(scenes)
+    sources = parse_scenes(scenes)
     agents = parse_int_list(agents, "--agents")
     budgets = parse_int_list(budgets, "--budget")
     seeds = parse_seeds(seeds)
