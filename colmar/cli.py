@@ -59,6 +59,16 @@ def _add_protocol_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seeds", default="3", help="a count K (seeds 0..K-1) or a comma list (default 3)")
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer seed, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"a seed is >= 0, got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="colmar", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -123,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_flags(rollout)
     rollout.add_argument("--agents", type=int, default=2, help="team size N (default 2)")
     rollout.add_argument("--budget", type=int, default=100, help="steps per agent T (default 100)")
-    rollout.add_argument("--seed", type=int, default=0, help="fixes the start poses (default 0)")
+    rollout.add_argument("--seed", type=_seed, default=0, help="fixes the start poses (default 0)")
     rollout.add_argument("--json", action="store_true", help="last line: the episode's results.jsonl row")
     rollout.add_argument("--save-episode", default=None, metavar="DIR",
                          help="write the episode's 128x96 RGB-D views, poses, TSDF points and metrics to DIR "

@@ -22,9 +22,6 @@ from typing import Iterator
 
 from colmar.errors import ColmarError
 
-STATES = ("queued", "running", "done", "failed")
-
-
 @dataclass(frozen=True)
 class JobSpec:
     methods: list[str]

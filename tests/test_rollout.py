@@ -70,6 +70,9 @@ def test_same_seed_same_row(capsys):
 def test_unknown_method_is_a_one_line_error(capsys):
     assert main(["rollout", "--method", "smart", "--budget", "2"]) == 2
     assert "unknown method 'smart'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse's usage error, exit 2
+        main(["rollout", "--seed", "-1", "--budget", "2"])
+    assert "argument --seed: a seed is >= 0, got -1" in capsys.readouterr().err
 
 
 @pytest.mark.shared

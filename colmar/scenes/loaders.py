@@ -86,11 +86,6 @@ def load_mesh_file(path: str | Path, up_axis: str = "z", scale: float = 1.0) -> 
     return normalize_mesh(read_mesh(path), up_axis, scale)
 
 
-def replica_mesh_path(path: str | Path) -> Path:
-    path = Path(path)
-    return path / "mesh.ply" if path.is_dir() else path
-
-
 def is_replica_folder(path: Path) -> bool:
     return path.is_dir() and (path / "mesh.ply").is_file()
 

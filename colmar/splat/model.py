@@ -19,7 +19,6 @@ from scipy.spatial import cKDTree
 from colmar.geometry import PinholeCamera, backproject
 
 SH_C0 = 0.28209479177387814
-PARAM_KEYS = ("means", "scales", "quats", "opacities", "sh0", "shN")
 
 
 def rgb_to_sh(rgb):
