@@ -15,7 +15,7 @@ from pathlib import Path
 from colmar.errors import ColmarError
 
 EPILOG = """\
-scene specs (every command that takes --scene):
+scene specs (--scene of rollout, --scenes of evaluate and service submit):
   procedural:SEED[:rooms=N]   a generated multi-room scene
   procedural-train:COUNT      the first COUNT scenes of the train split
   procedural-eval:COUNT       the first COUNT scenes of the eval split
