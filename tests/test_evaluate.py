@@ -132,6 +132,16 @@ def tiny_checkpoint(run_dir: Path, *overrides: str) -> Path:
     return run_dir / "checkpoints" / "ckpt_000001.pt"
 
 
+def test_a_checkpoint_whose_inputs_differ_stops_the_evaluation_before_any_episode(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / "run")  # ci.yaml: 32x32 depth and map
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--methods", f"random,ckpt:{checkpoint}@ours", "--scenes", "procedural:3:rooms=1",
+                 "--budget", "2", "--seeds", "1", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"checkpoint {checkpoint} was trained with other inputs than this evaluation gives; add " in err
+    assert "observation.map_size=32" in err and not out.exists()
+
+
 def test_checkpoints_are_classified_into_cooperation_and_reward_ablation_tables(tmp_path):
     checkpoints = {"ours": tiny_checkpoint(tmp_path / "full"),
                    "single": tiny_checkpoint(tmp_path / "noncoop", "env.num_agents=1"),

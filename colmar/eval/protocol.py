@@ -28,7 +28,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from colmar.baselines import METHODS, REFERENCE_METHODS, check_method, method_label
+from colmar.baselines import METHODS, REFERENCE_METHODS, check_method, make_policy, method_label
 from colmar.env import EnvConfig
 from colmar.errors import ColmarError
 from colmar.scenes.spec import SceneSource, parse_scene_specs
@@ -402,6 +402,9 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
         if t < 1:
             raise ColmarError(f"--budget: budgets must be >= 1, got {t}")
     methods_info = {method: method_info(method) for method in methods}
+    for method in methods:
+        if method.startswith("ckpt:"):  # its input mismatch stops the run here, not after the baselines ran
+            make_policy(method).check_env_config(base)
     episodes = plan_episodes(methods, sources, agents, budgets, seeds)
     results = _execute(episodes, base, workers, show_progress)
     rows = [row for row, _ in results]
