@@ -354,6 +354,7 @@ def _plot(args) -> int:
 
 
 def _rollout(args) -> int:
+    from rich.console import Console
     from rich.progress import Progress
 
     from colmar.config import load_config, reject_flag_overrides
@@ -367,7 +368,7 @@ def _rollout(args) -> int:
     overrides = [*args.overrides, f"num_agents={args.agents}", f"budget={args.budget}"]
     config = load_config(EnvConfig, None, overrides)
     source = parse_scene_spec(args.scene, args.up_axis, args.scale)[0]
-    with Progress(transient=True) as progress:
+    with Progress(transient=True, console=Console(stderr=True)) as progress:  # stdout: only the results
         task = progress.add_task(f"{args.method} on {source.name}", total=config.budget)
         row = run_episode(args.method, [source], config, args.seed, lambda: progress.advance(task),
                           save_episode=args.save_episode, figures=args.figures)
@@ -403,12 +404,13 @@ def _bench_sensing(args) -> int:
 
 
 def _reconstruct(args) -> int:
+    from rich.console import Console
     from rich.progress import Progress
 
     from colmar.splat.reconstruct import reconstruct_episode
 
     _check_output_folder(args.out, "--out")
-    with Progress(transient=True) as progress:
+    with Progress(transient=True, console=Console(stderr=True)) as progress:  # stdout: only the results
         task = progress.add_task("fitting 3DGS", total=args.iterations)
         result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,
                                      lambda step, stats: progress.update(task, completed=step),

@@ -63,7 +63,9 @@ def test_same_seed_same_row(capsys):
     rows = []
     for _ in range(2):
         assert main(command) == 0
-        rows.append(last_json_line(capsys.readouterr().out))
+        text = capsys.readouterr().out
+        assert text.startswith("{")  # stdout holds the row alone: the progress bar goes to stderr
+        rows.append(json.loads(text))
     assert rows[0] == rows[1]
 
 
