@@ -64,6 +64,8 @@ def test_cli_rejects_a_bad_config_with_one_line(tmp_path, capsys):
     assert main(["config", "ppo.lrr=1"]) == 2
     assert capsys.readouterr().err.strip() == \
         "colmar: error: override ppo.lrr=1: ppo.lrr: unknown key; did you mean 'ppo.lr'?"
+    assert main(["train", "--resume", str(tmp_path / "no-run")]) == 2
+    assert f"--resume {tmp_path / 'no-run'}: not a run directory (no config.yaml" in capsys.readouterr().err
 
 
 def test_config_errors_name_the_file_or_the_override_that_set_the_key(tmp_path):

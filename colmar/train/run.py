@@ -21,6 +21,9 @@ def resolve_config(args) -> tuple[ExperimentConfig, Path]:
         run_dir = Path(args.resume)
         if args.config:
             raise ConfigError("--resume takes the run's own config.yaml; drop --config")
+        if not (run_dir / "config.yaml").is_file():
+            raise ConfigError(f"--resume {run_dir}: not a run directory (no config.yaml; `colmar train` writes one "
+                              f"in the run directory it prints)")
         return load_config(ExperimentConfig, run_dir / "config.yaml", overrides), run_dir
     config = load_config(ExperimentConfig, args.config, overrides)
     run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / time.strftime("%Y%m%d-%H%M%S")
