@@ -159,5 +159,6 @@ def run_demo(args) -> int:
     job = Path(evaluation["out"]).relative_to(out.resolve())
     print(f"results in {out.resolve()}: overview.png, run/ (metrics, checkpoints, W&B files, "
           f"figures/training_dynamics.png), {job}/ (the evaluation job: eval/ tables and figures, episodes/, "
-          f"splats/ with gaussians.ply, test_views.png and test_errors.png, wandb/), summary.json")
+          f"splats/ with photometric.png and per method gaussians.ply, test_views.png and test_errors.png, "
+          f"wandb/), summary.json")
     return 0

@@ -69,6 +69,19 @@ def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict
     return flat
 
 
+def plot_splat_comparison(spec: JobSpec, reconstructions: dict[str, dict], job_dir: Path) -> Path:
+    """splats/photometric.png: the fitted methods' PSNR and where their colour error lies."""
+    from colmar.baselines import method_label
+    from colmar.eval.figures import plot_photometric
+    from colmar.eval.protocol import method_file_name
+
+    fits = {method_label(method): json.loads((job_dir / "splats" / method_file_name(method) / "metrics.json")
+                                             .read_text()) for method in reconstructions}
+    return plot_photometric(fits, job_dir / "splats" / "photometric.png",
+                            f"3DGS on {next(iter(fits.values()))['test_views']} held-out test views "
+                            f"(N = {spec.agents[0]}, T = {spec.budgets[0]}, seed {spec.seeds[0]})")
+
+
 def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Path]:
     """W&B keys of the job's figures: coverage curves, and per fitted method its map progress and test views."""
     from colmar.baselines import method_label
@@ -79,6 +92,8 @@ def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Pa
         name, label = method_file_name(method), method_label(method)
         figures[f"{label}/map_progress"] = job_dir / "episodes" / name / "map_progress.png"
         figures[f"{label}/3dgs/test_views"] = job_dir / "splats" / name / "test_views.png"
+    if reconstructions:
+        figures["3dgs/photometric"] = job_dir / "splats" / "photometric.png"
     return figures
 
 
@@ -100,6 +115,7 @@ def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> 
     tables = job_dir / "eval" / "tables.md"
     if reconstructions:
         tables.write_text(tables.read_text().rstrip("\n") + "\n\n" + splat_table(spec, reconstructions))
+        plot_splat_comparison(spec, reconstructions, job_dir)
     result = {"job": job_id, "out": str(job_dir.resolve()), "summary": evaluation["summary"],
               "reconstructions": reconstructions, "tables": tables.read_text(),
               "seconds": round(time.perf_counter() - started, 1)}

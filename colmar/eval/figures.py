@@ -1,6 +1,7 @@
-"""Episode figures: occupancy-map progress at fixed steps and per-agent top-down trajectories.
+"""Evaluation figures: an episode's occupancy-map progress at fixed steps and per-agent top-down
+trajectories; the 3DGS comparison of methods (PSNR, and where their colour error lies).
 
-Colours follow the paper: red occupied, light blue free, green frontier, white unknown;
+Map colours follow the paper: red occupied, light blue free, green frontier, white unknown;
 each agent's trajectory in its own colour, its current position as a dot.
 """
 
@@ -83,3 +84,49 @@ def plot_episode_maps(maps: EpisodeMaps, grid, out_dir: str | Path, title: str) 
     figure.savefig(trajectories, dpi=110)
     plt.close(figure)
     return [progress, trajectories]
+
+
+# metrics.json "error_shares" classes, bottom to top of a stacked bar.
+ERROR_CLASSES = {"observed": "surfaces the team saw", "unseen_surface": "surfaces no view saw",
+                 "no_surface": "no surface (windows, beyond range)"}
+
+
+def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path:
+    """One PNG comparing 3DGS fits of several methods (label -> its reconstruct metrics.json): PSNR
+    on the held-out test views, all pixels and observed pixels; and the mean squared colour error,
+    each bar split by where the error lies (error_shares): a height is the total error, so the
+    split says whether a method lost to what it never saw or to how its views fit."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(fits)
+    x = np.arange(len(labels))
+    figure, (left, right) = plt.subplots(1, 2, figsize=(3.0 + 2.2 * len(labels), 4.0))
+    highest = 0.0
+    for offset, key, name in ((-0.2, "psnr", "all pixels"), (0.2, "psnr_observed", "observed pixels")):
+        values = [fits[label][key] for label in labels]
+        left.bar_label(left.bar(x + offset, values, 0.4, label=name), fmt="%.1f", fontsize=8)
+        highest = max(highest, np.nanmax(values))
+    left.set_ylabel("PSNR on held-out test views (dB)")
+    left.set_ylim(0, 1.3 * highest)  # room for the legend above the bars
+    left.legend(loc="upper center", ncol=2, fontsize=8)
+    # All test views have the same pixel count, so the mean of their MSEs is the error per pixel.
+    mse = np.array([np.mean(10.0 ** (-np.asarray(fits[label]["psnr_per_test_view"]) / 10.0)) for label in labels])
+    bottom = np.zeros(len(labels))
+    for key, name in ERROR_CLASSES.items():
+        part = mse * np.array([fits[label]["error_shares"]["squared_error"][key] for label in labels])
+        right.bar(x, part, 0.6, bottom=bottom, label=name)
+        bottom += part
+    right.set_ylabel("mean squared colour error per pixel")
+    right.set_ylim(0, 1.45 * bottom.max())
+    right.legend(loc="upper center", fontsize=8)
+    for axis in (left, right):
+        axis.set_xticks(x, labels)
+    figure.suptitle(title)
+    figure.tight_layout()
+    out = Path(out)
+    figure.savefig(out, dpi=110)
+    plt.close(figure)
+    return out
