@@ -103,7 +103,7 @@ def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path
 
     labels = list(fits)
     x = np.arange(len(labels))
-    figure, (left, right) = plt.subplots(1, 2, figsize=(3.0 + 2.2 * len(labels), 4.0))
+    figure, (left, right) = plt.subplots(1, 2, figsize=(max(8.0, 3.0 + 2.2 * len(labels)), 4.0))
     highest = 0.0
     for offset, key, name in ((-0.2, "psnr", "all pixels"), (0.2, "psnr_observed", "observed pixels")):
         values = [fits[label][key] for label in labels]
@@ -124,6 +124,7 @@ def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path
     right.legend(loc="upper center", fontsize=8)
     for axis in (left, right):
         axis.set_xticks(x, labels)
+        axis.set_xlim(-0.8, len(labels) - 0.2)  # a single method's bars do not fill the panel
     figure.suptitle(title)
     figure.tight_layout()
     out = Path(out)
