@@ -116,11 +116,12 @@ def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path
     mse = np.array([np.mean(10.0 ** (-np.asarray(fits[label]["psnr_per_test_view"]) / 10.0)) for label in labels])
     bottom = np.zeros(len(labels))
     for key, name in ERROR_CLASSES.items():
-        part = mse * np.array([fits[label]["error_shares"]["squared_error"][key] for label in labels])
+        # A share is nan where a fit has no error at all: nothing to stack.
+        part = np.nan_to_num(mse * np.array([fits[label]["error_shares"]["squared_error"][key] for label in labels]))
         right.bar(x, part, 0.6, bottom=bottom, label=name)
         bottom += part
     right.set_ylabel("mean squared colour error per pixel")
-    right.set_ylim(0, 1.45 * bottom.max())
+    right.set_ylim(0, 1.45 * bottom.max() or 1.0)
     right.legend(loc="upper center", fontsize=8)
     for axis in (left, right):
         axis.set_xticks(x, labels)
