@@ -139,11 +139,22 @@ def fit_config(iterations: int = 3000, max_seconds: float | None = None, overrid
 
 
 def _check_backend(backend: str) -> None:
+    """Before any work: the backend can run here (gsplat's first use builds its CUDA kernels, minutes)."""
     import torch
 
-    if backend == "gsplat" and not torch.cuda.is_available():
+    if backend == "cpu" or (backend == "auto" and not torch.cuda.is_available()):
+        return
+    if not torch.cuda.is_available():
         raise ColmarError("--backend gsplat needs a CUDA GPU and torch sees none here (torch.cuda.is_available() is "
                           "False); use --backend cpu, or auto (gsplat where there is a GPU, else the CPU rasterizer)")
+    try:
+        from gsplat.cuda._backend import _C
+    except Exception as error:  # a failed JIT build: compiler errors, a CUDA version mismatch
+        raise ColmarError(f"--backend {backend}: gsplat's CUDA kernels did not build ({type(error).__name__}); "
+                          f"deploy/gpu_check.sh builds them with the build log, or use --backend cpu") from error
+    if _C is None:
+        raise ColmarError(f"--backend {backend}: gsplat found no CUDA toolkit (nvcc) to build its kernels; "
+                          f"deploy/gpu_check.sh says where to get one, or use --backend cpu")
 
 
 def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "auto", iterations: int = 3000,
