@@ -6,7 +6,7 @@
 #          0.5 dB, the CUDA learner;
 #   fit    the full 3000-step gsplat fit of the bundle's living-room episode; its PSNR must be
 #          within 0.5 dB of the CPU fit's CPU_PSNR (25.1781 dB, docs/results.md).
-# Everything it writes goes to RESULTS (gpu.txt, pytest.txt, reconstruct-gsplat.{json,err}, the fit).
+# Everything it writes goes to RESULTS (gpu.txt, build.txt, pytest.txt, reconstruct-gsplat.{json,err}, the fit).
 #
 # In COLMAR's own environment:  bash deploy/gpu_check.sh  (the fit stage needs an episode:
 #   COLMAR_GPU_EPISODE=DIR, or the bundle below)
@@ -47,7 +47,9 @@ if [[ " $STAGES " == *" build "* ]]; then
   nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv | tee "$RESULTS/gpu.txt"
   "$PY" -c "import torch; print('torch', torch.__version__, 'cuda', torch.version.cuda)" | tee -a "$RESULTS/gpu.txt"
   start=$(date +%s)
-  "$PY" -c "import gsplat.cuda._backend as b; assert b._C is not None, 'gsplat kernels did not build'"
+  # VERBOSE=1: gsplat prints the compiler's output, kept in build.txt when the build fails.
+  VERBOSE=1 "$PY" -c "import gsplat.cuda._backend as b; assert b._C is not None, 'gsplat kernels did not build'" \
+    2>&1 | tee "$RESULTS/build.txt"
   echo "gsplat kernels built in $(( $(date +%s) - start )) s" | tee -a "$RESULTS/gpu.txt"
 fi
 if [[ " $STAGES " == *" test "* ]]; then
