@@ -102,11 +102,12 @@ def stop(args) -> int:
 
 
 def submit(args) -> int:
-    from colmar.config import load_config, to_dict
+    from colmar.config import load_config, reject_flag_overrides, to_dict
     from colmar.env import EnvConfig
     from services.evaluation import submit as submit_job, wait_for
     from services.jobs import make_spec
 
+    reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
     env = to_dict(load_config(EnvConfig, None, list(args.overrides)))
     spec = make_spec(args.methods, args.scenes, args.agents, args.budget, args.seeds, env,
                      "all" if args.reconstruct else "none", args.splat_iterations, args.workers)

@@ -164,12 +164,11 @@ def make_spec(methods, scenes: str, agents, budgets, seeds, env: dict, reconstru
 
     `reconstruct`: which methods get a 3DGS fit of their first episode: none, all, or checkpoints
     (the `ckpt:` methods, what a training run wants to follow)."""
-    from colmar.eval.protocol import parse_int_list, parse_methods, parse_seeds
-    from colmar.scenes.spec import parse_scene_specs
+    from colmar.eval.protocol import parse_int_list, parse_methods, parse_scenes, parse_seeds
 
     # Labels are taken before paths become absolute, so `ckpt:runs/x.pt` keeps its short name.
     methods = [absolute_method(m) for m in parse_methods(methods)]
-    parse_scene_specs(scenes)
+    parse_scenes(scenes)
     if reconstruct not in RECONSTRUCT_CHOICES:
         raise ColmarError(f"reconstruct={reconstruct!r}: expected one of {', '.join(RECONSTRUCT_CHOICES)}")
     fitted = [m for m in methods if reconstruct == "all" or (reconstruct == "checkpoints" and m.startswith("ckpt:"))]

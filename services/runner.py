@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -33,6 +34,8 @@ def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) ->
     source = parse_scene_specs(spec.scenes)[0]
     name = method_file_name(method)
     episode, splat = job_dir / "episodes" / name, job_dir / "splats" / name
+    # The episode the tables and figures name: the job's first N and T, not spec.env's defaults.
+    env_config = dataclasses.replace(env_config, num_agents=spec.agents[0], budget=spec.budgets[0])
     run_episode(method, [source], env_config, spec.seeds[0], save_episode=episode, figures=episode)
     return reconstruct_episode(episode, splat, iterations=spec.splat_iterations)
 

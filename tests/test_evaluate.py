@@ -9,6 +9,7 @@ import pytest
 
 from colmar.cli import main
 from colmar.config import load_config
+from colmar.errors import ColmarError
 from colmar.eval import parse_seeds, plan_episodes
 from colmar.eval.protocol import summary_columns
 from colmar.scenes.spec import parse_scene_specs
@@ -130,6 +131,17 @@ def tiny_checkpoint(run_dir: Path, *overrides: str) -> Path:
     trainer = Trainer(config, run_dir)
     trainer.run(show_progress=False)
     return run_dir / "checkpoints" / "ckpt_000001.pt"
+
+
+def test_two_methods_with_one_output_name_are_rejected(tmp_path):
+    from colmar.eval.protocol import parse_methods
+
+    checkpoint = tiny_checkpoint(tmp_path / "run")
+    with pytest.raises(ColmarError, match=r"--methods \(as output names.*'random' is listed twice"):
+        parse_methods(f"random,ckpt:{checkpoint}@random")
+    with pytest.raises(ColmarError, match="'ours' is listed twice"):
+        same_file = tmp_path / "run" / ".." / "run" / "checkpoints" / checkpoint.name
+        parse_methods(f"ckpt:{checkpoint}@ours,ckpt:{same_file}@ours")
 
 
 def test_a_checkpoint_whose_inputs_differ_stops_the_evaluation_before_any_episode(tmp_path, capsys):

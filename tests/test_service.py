@@ -106,7 +106,7 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
         (slow, "done", 2), (failing, "failed", 1), (plain, "done", 1)]
 
 
-def test_bad_submissions_name_the_value(tmp_path):
+def test_bad_submissions_name_the_value(tmp_path, capsys):
     with pytest.raises(ColmarError, match="unknown method 'frontir'"):
         tiny_spec(methods="frontir")
     with pytest.raises(ColmarError, match="not-a-checkpoint"):
@@ -115,9 +115,26 @@ def test_bad_submissions_name_the_value(tmp_path):
         tiny_spec(reconstruct="some")
     with pytest.raises(ColmarError, match="--splat-iterations"):
         tiny_spec(splat_iterations=0)
+    with pytest.raises(ColmarError, match="--scenes: 'procedural:1' is listed twice"):
+        tiny_spec(scenes="procedural:1,procedural-train:2")  # the train split starts at seed 1
     from services.jobs import check_job_id
     with pytest.raises(ColmarError, match="job id"):
         check_job_id("../escape")
+    from colmar.cli import main
+
+    # Rejected before any cluster is reached: --agents would win in the evaluation, the override elsewhere.
+    assert main(["service", "submit", "--methods", "random", "--scenes", "procedural:1", "num_agents=3"]) == 2
+    assert "override 'num_agents=3': set num_agents with --agents" in capsys.readouterr().err
+
+
+def test_the_fitted_episode_is_the_jobs_first_n_and_t_not_the_env_defaults(tmp_path):
+    from services.runner import reconstruct_method
+
+    spec = tiny_spec(env=to_dict(EnvConfig()), budgets="6", splat_iterations=2)  # env: N = 4, T = 300
+    result = reconstruct_method(spec, "random", EnvConfig(), tmp_path)
+    row = json.loads((tmp_path / "episodes" / "random" / "episode.json").read_text())["metrics"]
+    assert (row["agents"], row["budget"], row["steps"]) == (1, 6, 6)
+    assert result["views"] == 7  # (T + 1) x N
 
 
 def test_no_service_is_a_clear_error(local_cluster):

@@ -93,7 +93,11 @@ def parse_methods(text: str | Sequence[str]) -> list[str]:
         raise ColmarError("--methods: empty list")
     for method in methods:
         check_method(method)
-    return _without_repeats(methods, "--methods")
+    _without_repeats(methods, "--methods")
+    # Two methods may differ as text and still share a label (ckpt:A@x, ckpt:B@x): their files would collide.
+    names = [method_file_name(method) for method in methods]
+    _without_repeats(names, "--methods (as output names: labels of ckpt: methods, or method names)")
+    return methods
 
 
 def parse_scenes(text: str) -> list[SceneSource]:
