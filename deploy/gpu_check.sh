@@ -5,13 +5,17 @@
 #   test   the GPU tests: gsplat vs the CPU rasterizer, a 300-step fit on both backends within
 #          0.5 dB, the CUDA learner;
 #   fit    the full 3000-step gsplat fit of the bundle's living-room episode; its PSNR must be
-#          within 0.5 dB of the CPU fit's CPU_PSNR (25.1781 dB, docs/results.md).
-# Everything it writes goes to RESULTS (gpu.txt, build.txt, pytest.txt, reconstruct-gsplat.{json,err}, the fit).
+#          within 0.5 dB of the CPU fit's CPU_PSNR (25.1781 dB for the bundle's episode,
+#          docs/results.md; for another COLMAR_GPU_EPISODE set CPU_PSNR, or the fit is only reported).
+# A failed kernel build stops the script (nothing after it can run). Results go to RESULTS (gpu.txt,
+# build.txt, pytest.txt, reconstruct-gsplat.{json,err} and the fit's folder, psnr-difference.txt);
+# the bundle's wheels to BUNDLE/site; gsplat's kernels to ~/.cache/torch_extensions.
 #
 # In COLMAR's own environment:  bash deploy/gpu_check.sh  (the fit stage needs an episode:
 #   COLMAR_GPU_EPISODE=DIR, or the bundle below)
-# On a machine with torch but nothing else (the lent device, no package index): make the bundle
-# here with deploy/gpu_bundle.sh, carry device-bundle/, and run there
+# On a GPU machine without COLMAR's environment or a package index (the lent device: its image has
+# torch, numpy, scipy, pyyaml, pillow, rich, torchmetrics, pytest, not gsplat/trimesh/gymnasium/
+# Open3D/Ray): make the bundle here with deploy/gpu_bundle.sh, carry device-bundle/, and run there
 #   PY=python3 RESULTS=$OUT bash deploy/gpu_check.sh
 # The bundle's wheels are installed to device-bundle/site (PYTHONPATH); tests that need Open3D are left out.
 #
@@ -24,17 +28,20 @@ PY=${PY:-.venv/bin/python}
 BUNDLE=$(realpath -m "${BUNDLE:-device-bundle}")
 RESULTS=$(realpath -m "${RESULTS:-gpu-check-results}")
 STAGES=${STAGES:-build test fit}
-CPU_PSNR=${CPU_PSNR:-25.1781}
+CPU_PSNR=${CPU_PSNR:-}
 export TORCH_CUDA_ARCH_LIST=${TORCH_CUDA_ARCH_LIST:-9.0}  # H100/H200 (sm_90)
 if [ -d "$BUNDLE/wheels" ]; then
-  if ! "$PY" -c "import gsplat" 2>/dev/null; then
+  if ! "$PY" -c "import gsplat, trimesh, gymnasium" 2>/dev/null; then
     # A fresh install each run: a site/ left by an earlier bundle must not shadow this one's wheels.
     rm -rf "$BUNDLE/site"
     "$PY" -m pip install --quiet --no-index --no-deps --target "$BUNDLE/site" "$BUNDLE"/wheels/*.whl
     export PYTHONPATH="$BUNDLE/site${PYTHONPATH:+:$PYTHONPATH}"
   fi
   export COLMAR_LPIPS_WEIGHTS=${COLMAR_LPIPS_WEIGHTS:-$BUNDLE/alexnet.ckpt}
-  export COLMAR_GPU_EPISODE=${COLMAR_GPU_EPISODE:-$BUNDLE/episode}
+  if [ -z "${COLMAR_GPU_EPISODE:-}" ]; then
+    export COLMAR_GPU_EPISODE="$BUNDLE/episode"
+    CPU_PSNR=${CPU_PSNR:-25.1781}  # the CPU fit of this very episode (docs/results.md)
+  fi
 fi
 if ! command -v nvcc >/dev/null; then
   wheel_cuda=$("$PY" -c "import nvidia, pathlib; print(next((str(p / 'cu13') for p in map(pathlib.Path, nvidia.__path__) if (p / 'cu13/bin/nvcc').exists()), ''))" 2>/dev/null || true)
@@ -65,9 +72,14 @@ if [[ " $STAGES " == *" fit "* ]]; then
   elif "$PY" -m colmar reconstruct "$COLMAR_GPU_EPISODE" --out "$RESULTS/reconstruct-gsplat" --backend gsplat --json \
       2> "$RESULTS/reconstruct-gsplat.err" | tail -1 > "$RESULTS/reconstruct-gsplat.json"; then
     cat "$RESULTS/reconstruct-gsplat.json"
-    "$PY" -c "import json, sys; gpu = json.load(open(sys.argv[1]))['psnr']; cpu = float(sys.argv[2])
+    if [ -n "$CPU_PSNR" ]; then  # `not <`: a NaN PSNR fails too
+      "$PY" -c "import json, sys; gpu = json.load(open(sys.argv[1]))['psnr']; cpu = float(sys.argv[2])
 print(f'gsplat {gpu:.4f} dB, CPU {cpu:.4f} dB, difference {gpu - cpu:+.4f} dB (expected within 0.5)')
-sys.exit(abs(gpu - cpu) >= 0.5)" "$RESULTS/reconstruct-gsplat.json" "$CPU_PSNR" | tee "$RESULTS/psnr-difference.txt" || status=1
+sys.exit(not abs(gpu - cpu) < 0.5)" "$RESULTS/reconstruct-gsplat.json" "$CPU_PSNR" | tee "$RESULTS/psnr-difference.txt" \
+        || status=1
+    else
+      echo "gpu_check: no CPU_PSNR for $COLMAR_GPU_EPISODE: the fit is reported, not compared" >&2
+    fi
   else
     tail -5 "$RESULTS/reconstruct-gsplat.err" >&2
     status=1

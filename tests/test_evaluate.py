@@ -188,3 +188,19 @@ def test_every_ablation_config_loads_and_changes_its_factor_only():
         key, value = changed[path.stem]
         assert load_config(ExperimentConfig, path) == load_config(ExperimentConfig, None, [f"{key}={value}"]) \
             != default, path.name
+
+
+def test_the_photometric_figure_draws_fits_with_no_error_or_nothing_observed(tmp_path):
+    from PIL import Image
+
+    from colmar.eval.figures import ERROR_CLASSES, plot_photometric
+
+    def fit(psnr, psnr_observed, per_view, shares):
+        return {"psnr": psnr, "psnr_observed": psnr_observed, "psnr_per_test_view": per_view,
+                "error_shares": {"squared_error": dict(zip(ERROR_CLASSES, shares))}}
+
+    fits = {"typical": fit(20.0, 24.0, [18.0, 22.0], [0.5, 0.3, 0.2]),
+            "perfect": fit(float("inf"), float("inf"), [float("inf")] * 2, [float("nan")] * 3),
+            "saw nothing": fit(9.0, float("nan"), [9.0, 9.0], [0.0, 1.0, 0.0])}
+    path = plot_photometric(fits, tmp_path / "photometric.png", "edge cases")
+    assert Image.open(path).size[0] >= 800

@@ -108,9 +108,10 @@ def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path
     for offset, key, name in ((-0.2, "psnr", "all pixels"), (0.2, "psnr_observed", "observed pixels")):
         values = [fits[label][key] for label in labels]
         left.bar_label(left.bar(x + offset, values, 0.4, label=name), fmt="%.1f", fontsize=8)
-        highest = max(highest, np.nanmax(values))
+        finite = [value for value in values if np.isfinite(value)]  # a perfect view is inf dB, none seen nan
+        highest = max([highest, *finite])
     left.set_ylabel("PSNR on held-out test views (dB)")
-    left.set_ylim(0, 1.3 * highest)  # room for the legend above the bars
+    left.set_ylim(0, 1.3 * highest or 1.0)  # room for the legend above the bars
     left.legend(loc="upper center", ncol=2, fontsize=8)
     # All test views have the same pixel count, so the mean of their MSEs is the error per pixel.
     mse = np.array([np.mean(10.0 ** (-np.asarray(fits[label]["psnr_per_test_view"]) / 10.0)) for label in labels])
