@@ -15,7 +15,7 @@ from pathlib import Path
 from colmar.errors import ColmarError
 
 EPILOG = """\
-scene specs (--scene of rollout, --scenes of evaluate and service submit):
+scene specs (rollout/bench --scene, evaluate/service submit --scenes, scenes info SPEC):
   procedural:SEED[:rooms=N]   a generated multi-room scene
   procedural-train:COUNT      the first COUNT scenes of the train split
   procedural-eval:COUNT       the first COUNT scenes of the eval split
@@ -319,6 +319,8 @@ def _scenes_generate(args) -> int:
 
     from colmar.scenes.procedural import generate_procedural_mesh
 
+    if Path(args.out).is_dir():
+        raise ColmarError(f"--out {args.out}: a folder; give the .ply file to write")
     _check_output_folder(Path(args.out).parent, "--out")
     mesh = generate_procedural_mesh(args.seed, n_rooms=args.rooms)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

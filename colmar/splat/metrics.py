@@ -273,9 +273,9 @@ def pixel_classes(gt_depth, observed_mask) -> dict[str, np.ndarray]:
     """{"observed", "unseen_surface", "no_surface"}: (V, H, W) bool masks that partition the pixels:
     a surface some episode view saw (`observed_mask`), a surface none saw, or no surface (GT depth 0:
     window panes, beyond range; never "observed", whatever the mask says)."""
-    gt_depth = np.asarray(gt_depth)
+    gt_depth = _to_float(gt_depth).numpy()  # numpy or torch (any device)
     no_surface = (gt_depth <= 0).reshape(-1, *gt_depth.shape[-2:])
-    observed = np.broadcast_to(np.asarray(observed_mask, bool), no_surface.shape) & ~no_surface
+    observed = np.broadcast_to(_to_float(observed_mask).numpy() > 0, no_surface.shape) & ~no_surface
     return {"observed": observed, "unseen_surface": ~observed & ~no_surface, "no_surface": no_surface}
 
 

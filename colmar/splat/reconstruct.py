@@ -10,8 +10,10 @@ The output folder gets the standard
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
+import sys
 import time
 import zipfile
 from pathlib import Path
@@ -148,7 +150,14 @@ def _check_backend(backend: str) -> None:
         raise ColmarError("--backend gsplat needs a CUDA GPU and torch sees none here (torch.cuda.is_available() is "
                           "False); use --backend cpu, or auto (gsplat where there is a GPU, else the CPU rasterizer)")
     try:
-        from gsplat.cuda._backend import _C
+        import gsplat  # noqa: F401
+    except ImportError as error:
+        raise ColmarError(f"--backend {backend}: gsplat is not installed ({error}); `make setup` installs it, "
+                          f"or use --backend cpu") from error
+    try:
+        # gsplat's first use builds its kernels and reports it on stdout, which holds only our results.
+        with contextlib.redirect_stdout(sys.stderr):
+            from gsplat.cuda._backend import _C
     except Exception as error:  # a failed JIT build: compiler errors, a CUDA version mismatch
         raise ColmarError(f"--backend {backend}: gsplat's CUDA kernels did not build ({type(error).__name__}); "
                           f"deploy/gpu_check.sh builds them with the build log, or use --backend cpu") from error
@@ -169,10 +178,10 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
 
     started = time.perf_counter()
     config = fit_config(iterations, max_seconds, overrides)
-    _check_backend(backend)
     meta, views, points, colors = load_episode(episode)
     # The test views before the fit: a broken file or a moved mesh stops the command before minutes of fitting.
     test = episode_test_views(Path(episode), meta, views[0][3])
+    _check_backend(backend)  # last: on a GPU its first use may build gsplat's kernels (minutes)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
