@@ -175,7 +175,8 @@ def test_cli_drives_a_service_that_outlives_each_command(tmp_path):
                                   address=address)
         assert rc == 0 and f"{tmp_path / 'svc'}/jobs.sqlite" in out, err
         rc, out, err = colmar_cli("submit", "--methods", "random", "--scenes", "procedural-eval:1", "--agents", "1",
-                                  "--budget", "8", "--seeds", "1", "--id", "cli-job", "--wait", "budget=8",
+                                  "--budget", "8", "--seeds", "1", "--id", "cli-job", "--wait", "sensor.width=32",
+                                  "sensor.height=32",
                                   address=address)
         assert rc == 0, err
         assert out.startswith("cli-job: queued") and "job cli-job: done" in out and "| random |" in out
