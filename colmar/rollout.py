@@ -66,7 +66,8 @@ class EpisodeRecorder:
         np.savez_compressed(folder / "test_views.npz", rgb=np.stack([view[0] for view in test]),
                             depth=np.stack([view[1] for view in test]), extrinsics=np.stack([view[2] for view in test]))
         meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,
-                "scene": dataclasses.asdict(_absolute(source)), "metrics": row, "env_config": dataclasses.asdict(self.env.config)}
+                "scene": dataclasses.asdict(_absolute(source)), "metrics": row,
+                "env_config": dataclasses.asdict(self.env.config)}
         (folder / "episode.json").write_text(json.dumps(meta, indent=2) + "\n")
         return folder
 

@@ -144,11 +144,11 @@ def test_error_shares_split_the_error_by_what_the_episode_saw():
     classes = M.pixel_classes(depth, observed)
     assert classes["observed"][:, 0].sum() == 0 and classes["no_surface"][:, 0].all()
     assert classes["unseen_surface"][:, 3].all() and sum(mask.sum() for mask in classes.values()) == 2 * 16
-    shares = M.error_shares(pred, target, depth, observed)
+    shares = M.error_shares(pred, target, classes)
     assert shares["pixels"] == pytest.approx({"observed": 0.5, "unseen_surface": 0.25, "no_surface": 0.25})
     assert shares["squared_error"] == pytest.approx({"observed": 4 / 14, "unseen_surface": 9 / 14,
                                                      "no_surface": 1 / 14}, rel=1e-5)
-    assert np.isnan(M.error_shares(target, target, depth, observed)["squared_error"]["observed"])
+    assert np.isnan(M.error_shares(target, target, classes)["squared_error"]["observed"])
 
 
 def test_ssim_identity_and_depth_l1():

@@ -279,15 +279,14 @@ def pixel_classes(gt_depth, observed_mask) -> dict[str, np.ndarray]:
     return {"observed": observed, "unseen_surface": ~observed & ~no_surface, "no_surface": no_surface}
 
 
-def error_shares(pred_rgb, gt_rgb, gt_depth, observed_mask) -> dict[str, dict[str, float]]:
-    """Where the squared colour error of a set of test views lies, by `pixel_classes`. Returns
+def error_shares(pred_rgb, gt_rgb, classes: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """Where the squared colour error of a set of test views lies, by their `pixel_classes`. Returns
     {"pixels": {class: fraction}, "squared_error": {class: fraction}}; fractions are of all pixels
     of all views (nan when nothing is wrong).
 
     It separates what a team left unseen (no fit can paint it) from what the fit got wrong."""
     squared = ((_batch_images(pred_rgb) - _batch_images(gt_rgb)) ** 2).mean(dim=-1).double()
-    classes = {name: torch.as_tensor(mask.reshape(squared.shape))
-               for name, mask in pixel_classes(gt_depth, observed_mask).items()}
+    classes = {name: torch.as_tensor(mask.reshape(squared.shape)) for name, mask in classes.items()}
     total = float(squared.sum())
     return {"pixels": {name: float(mask.double().mean()) for name, mask in classes.items()},
             "squared_error": {name: float(squared[mask].sum()) / total if total > 0 else float("nan")

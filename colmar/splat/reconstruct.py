@@ -188,12 +188,13 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
                                   config, backend=backend, progress=progress)
     masks = observed_masks(test, views)
     metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
-    test_rgb, test_depth = np.stack([view[0] for view in test]), np.stack([view[1] for view in test])
-    shares = error_shares(rendered, test_rgb, test_depth, masks)
+    test_rgb = np.stack([view[0] for view in test])
+    classes = pixel_classes(np.stack([view[1] for view in test]), masks)
+    shares = error_shares(rendered, test_rgb, classes)
     save_ply(params, out / "gaussians.ply")
     _save_grid(out / "test_views.png", _comparison_tiles(rendered, test), COMPARISON_COLUMNS)
-    unseen = pixel_classes(test_depth, masks)["unseen_surface"]
-    _save_grid(out / "test_errors.png", _error_tiles(rendered, test, unseen), 2 * COMPARISON_COLUMNS)
+    _save_grid(out / "test_errors.png", _error_tiles(rendered, test, classes["unseen_surface"]),
+               2 * COMPARISON_COLUMNS)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
               "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
