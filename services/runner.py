@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 from pathlib import Path
@@ -26,18 +25,24 @@ PHOTOMETRIC = ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm", "unseen_
 
 
 def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) -> dict:
-    from colmar.eval.protocol import method_file_name
+    from colmar.eval.protocol import Episode, episode_config, method_file_name
     from colmar.rollout import run_episode
     from colmar.scenes.spec import parse_scene_specs
     from colmar.splat.reconstruct import reconstruct_episode
 
-    source = parse_scene_specs(spec.scenes)[0]
+    # The episode `fit_title` names: the job's first scene, N, T and seed, as the protocol runs it.
+    first = Episode(method, parse_scene_specs(spec.scenes)[0], spec.agents[0], spec.budgets[0], spec.seeds[0])
     name = method_file_name(method)
     episode, splat = job_dir / "episodes" / name, job_dir / "splats" / name
-    # The episode the tables and figures name: the job's first N and T, not spec.env's defaults.
-    env_config = dataclasses.replace(env_config, num_agents=spec.agents[0], budget=spec.budgets[0])
-    run_episode(method, [source], env_config, spec.seeds[0], save_episode=episode, figures=episode)
+    run_episode(method, [first.source], episode_config(env_config, first), first.seed, save_episode=episode,
+                figures=episode)
     return reconstruct_episode(episode, splat, iterations=spec.splat_iterations)
+
+
+def fit_title(spec: JobSpec, test_views: int) -> str:
+    """What a job's 3DGS fits are scored on and fitted to (the table's and the figure's title)."""
+    return (f"3DGS on {test_views} held-out test views (N = {spec.agents[0]}, T = {spec.budgets[0]}, "
+            f"seed {spec.seeds[0]}, first scene; {spec.splat_iterations} steps)")
 
 
 def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
@@ -50,9 +55,7 @@ def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
     rows = [[method_label(method), *(f"{metrics[key]:.3f}" for key in PHOTOMETRIC), str(metrics["gaussians"])]
             for method, metrics in reconstructions.items()]
     test_views = next(iter(reconstructions.values()))["test_views"]
-    return "\n".join([f"## 3DGS on {test_views} held-out test views (N = {spec.agents[0]}, T = {spec.budgets[0]}, "
-                      f"seed {spec.seeds[0]}, first scene; {spec.splat_iterations} steps)", "",
-                      *markdown_table(header, rows)])
+    return "\n".join([f"## {fit_title(spec, test_views)}", "", *markdown_table(header, rows)])
 
 
 def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict[str, float]:
@@ -81,8 +84,7 @@ def plot_splat_comparison(spec: JobSpec, reconstructions: dict[str, dict], job_d
     fits = {method_label(method): json.loads((job_dir / "splats" / method_file_name(method) / "metrics.json")
                                              .read_text()) for method in reconstructions}
     return plot_photometric(fits, job_dir / "splats" / "photometric.png",
-                            f"3DGS on {next(iter(fits.values()))['test_views']} held-out test views "
-                            f"(N = {spec.agents[0]}, T = {spec.budgets[0]}, seed {spec.seeds[0]})")
+                            fit_title(spec, next(iter(fits.values()))["test_views"]))
 
 
 def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Path]:
