@@ -10,7 +10,7 @@ import torch
 
 from colmar.bench.splat import benchmark_scene
 from colmar.splat import rasterization, rasterize_dense_reference
-from colmar.splat.rasterizer import ALPHA_MAX
+from colmar.splat.rasterizer import ALPHA_MAX, project_gaussians
 
 W, H = 64, 48
 
@@ -270,3 +270,52 @@ def test_tile_culled_reference_equals_dense_reference():
         tiled, tiled_alpha, _ = _render(scene, 40, 30, fn=rasterize_dense_reference, render_mode="RGB+ED",
                                         cull_to_tiles=True)
     assert (dense - tiled).abs().max() < 1e-12 and (dense_alpha - tiled_alpha).abs().max() < 1e-12
+
+
+def _look_at(eye, target):
+    """World->camera (OpenCV: x right, y down, z forward) of a camera at `eye` looking at `target`."""
+    eye, target = torch.tensor(eye, dtype=torch.float64), torch.tensor(target, dtype=torch.float64)
+    forward = torch.nn.functional.normalize(target - eye, dim=0)
+    right = torch.nn.functional.normalize(torch.linalg.cross(forward, torch.tensor([0.0, -1.0, 0.0],
+                                                                                     dtype=torch.float64)), dim=0)
+    down = torch.linalg.cross(forward, right)
+    rotation = torch.stack([right, down, forward])
+    viewmat = torch.eye(4, dtype=torch.float64)
+    viewmat[:3, :3], viewmat[:3, 3] = rotation, -rotation @ eye
+    return viewmat
+
+
+def test_projection_equals_gsplats_own_torch_reference():
+    """The projection the CPU backend composites is gsplat's (its pure-torch `_fully_fused_projection`,
+    which mirrors the CUDA kernel the gsplat backend runs): means2d, conics, depths and radii, with
+    Gaussians behind the cameras, inside the near plane, off screen and far off axis (where the
+    Jacobian's 1.3x field-of-view clamp acts). Opacity 1 makes our opacity-aware extent gsplat's 3.33."""
+    from gsplat.cuda._torch_impl import _fully_fused_projection, _quat_scale_to_covar_preci
+
+    g = torch.Generator().manual_seed(11)
+    n, width, height = 600, 64, 48
+    means = (torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * torch.tensor([12.0, 8.0, 12.0],
+                                                                                       dtype=torch.float64)
+    quats = torch.randn(n, 4, generator=g, dtype=torch.float64)
+    scales = torch.exp(torch.empty(n, 3, dtype=torch.float64).uniform_(math.log(0.01), math.log(0.5), generator=g))
+    opacities = torch.ones(n, dtype=torch.float64)
+    viewmats = torch.stack([torch.eye(4, dtype=torch.float64), _look_at([1.0, -0.5, -3.0], [0.0, 0.0, 1.0]),
+                            _look_at([-2.0, 0.3, 2.0], [3.0, 0.0, -1.0])])
+    Ks = torch.tensor([[[50.0, 0.0, 32.0], [0.0, 52.0, 23.0], [0.0, 0.0, 1.0]]], dtype=torch.float64).repeat(3, 1, 1)
+    Ks[2, 0, 2] = 30.5  # an off-centre principal point: the clamp limits differ left and right
+    near, far, eps2d = 0.2, 7.0, 0.3
+
+    ours = project_gaussians(means, quats, scales, opacities, viewmats, Ks, width, height, eps2d, near, far)
+    covars, _ = _quat_scale_to_covar_preci(quats, scales, compute_preci=False)
+    radii, means2d, depths, conics, _ = _fully_fused_projection(means, covars, viewmats, Ks, width, height,
+                                                                 eps2d=eps2d, near_plane=near, far_plane=far)
+    kept = (radii > 0).all(-1)
+    culled_reasons = (depths <= near) | (depths >= far)
+    beyond_clamp = (means2d[..., 0] - Ks[:, None, 0, 2]).abs() > 1.3 * Ks[:, None, 0, 2]
+    # every case occurs: kept, culled by depth, and kept with its Jacobian clamped
+    assert 0.1 * kept.numel() < kept.sum() < 0.9 * kept.numel() and culled_reasons.any()
+    assert (kept & beyond_clamp).any()
+    assert torch.equal(ours["radii"], radii.to(torch.int32))
+    assert torch.allclose(ours["depths"], depths, rtol=0, atol=1e-12)
+    assert torch.allclose(ours["means2d"][kept], means2d[kept], rtol=1e-12, atol=1e-9)
+    assert torch.allclose(ours["conics"][kept], conics[kept], rtol=1e-9, atol=1e-12)
