@@ -7,11 +7,11 @@ that `colmar --help` answers at once.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
 
+from colmar import jsonout
 from colmar.errors import ColmarError
 
 EPILOG = """\
@@ -288,7 +288,7 @@ def _scenes_info(args) -> int:
     sources = parse_scene_spec(args.scene, args.up_axis, args.scale)
     infos = [source.load().info() for source in sources]
     if args.json:
-        print(json.dumps(infos[0] if len(infos) == 1 else infos))
+        print(jsonout.dumps(infos[0] if len(infos) == 1 else infos))
         return 0
     for info in infos:
         lo, hi = info["bounds"]
@@ -379,7 +379,7 @@ def _rollout(args) -> int:
         for key, value in row.items():
             print(f"{key.ljust(width)}  {value}")
     else:
-        print(json.dumps(row))
+        print(jsonout.dumps(row))
     return 0
 
 
@@ -418,7 +418,7 @@ def _reconstruct(args) -> int:
                                      lambda step, stats: progress.update(task, completed=step),
                                      max_seconds=args.max_seconds, overrides=args.overrides)
     if args.json:
-        print(json.dumps(result))
+        print(jsonout.dumps(result))
     else:
         for key, value in result.items():
             print(f"{key:>16}  {value}")

@@ -12,11 +12,12 @@ Everything lands in one folder, and the last line says where.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import numpy as np
+
+from colmar import jsonout
 
 TURN_STEPS = 24  # 15-degree yaw steps: one full turn per waypoint
 DEMO_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "local.yaml"
@@ -149,7 +150,7 @@ def run_demo(args) -> int:
     summary = {"overview": overview, "iterations": trainer.iteration, "agent_steps": trainer.env_steps,
                "evaluation": evaluation["summary"], "reconstructions": evaluation["reconstructions"],
                "evaluation_job": evaluation["out"], "seconds": round(time.perf_counter() - started, 1)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.json").write_text(jsonout.dumps(summary, indent=2) + "\n")
     print(evaluation["tables"])
     from services.runner import PHOTOMETRIC
 

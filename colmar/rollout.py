@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
 
+from colmar import jsonout
 from colmar.baselines import make_policy, method_label
 from colmar.env import EnvConfig, ReconstructionEnv
 from colmar.geometry import PinholeCamera, extrinsic_matrices
@@ -68,7 +68,7 @@ class EpisodeRecorder:
         meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,
                 "scene": dataclasses.asdict(_absolute(source)), "metrics": row,
                 "env_config": dataclasses.asdict(self.env.config)}
-        (folder / "episode.json").write_text(json.dumps(meta, indent=2) + "\n")
+        (folder / "episode.json").write_text(jsonout.dumps(meta, indent=2) + "\n")
         return folder
 
 

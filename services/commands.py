@@ -12,6 +12,7 @@ import logging
 import os
 import time
 
+from colmar import jsonout
 from colmar.errors import ColmarError
 
 NO_CLUSTER_HINT = ("start one with `ray start --head --dashboard-host=127.0.0.1` (the service lives as long as the "
@@ -77,8 +78,9 @@ def describe_job(entry: dict) -> str:
         result = entry["result"]
         lines += ["", f"files: {result['out']}", "", result["tables"].rstrip()]
         for method, metrics in result["reconstructions"].items():
-            lines.append(f"3DGS of {method}: " + ", ".join(f"{key} {metrics.get(key, 'n/a')}" for key in (
-                *PHOTOMETRIC, "gaussians", "seconds")))
+            shown = {key: metrics.get(key) for key in (*PHOTOMETRIC, "gaussians", "seconds")}
+            lines.append(f"3DGS of {method}: " + ", ".join(  # null: undefined (e.g. nothing observed)
+                f"{key} {'n/a' if value is None else value}" for key, value in shown.items()))
     return "\n".join(lines)
 
 
@@ -127,7 +129,7 @@ def status(args) -> int:
     connect_cluster(args.address)
     entries = [job(args.id)] if args.id else jobs()
     if args.json:
-        print(json.dumps([{k: e[k] for k in ("id", "state", "attempts", "submitted", "started", "finished")}
+        print(jsonout.dumps([{k: e[k] for k in ("id", "state", "attempts", "submitted", "started", "finished")}
                           for e in entries]))
     elif entries:
         print_table(status_rows(entries))
@@ -141,5 +143,5 @@ def show(args) -> int:
 
     connect_cluster(args.address)
     entry = job(args.id)
-    print(json.dumps(entry) if args.json else describe_job(entry))
+    print(jsonout.dumps(entry) if args.json else describe_job(entry))
     return 0

@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Iterator
 
+from colmar import jsonout
 from colmar.errors import ColmarError
 
 @dataclass(frozen=True)
@@ -115,7 +116,7 @@ class JobStore:
         state = "failed" if error is not None else "done"
         with self._connect() as db:
             db.execute("UPDATE jobs SET state = ?, finished = ?, result = ?, error = ? WHERE id = ?",
-                       (state, time.time(), None if result is None else json.dumps(result), error, job_id))
+                       (state, time.time(), None if result is None else jsonout.dumps(result), error, job_id))
 
     def get(self, job_id: str) -> dict:
         with self._connect() as db:

@@ -19,6 +19,7 @@ import json
 import time
 from pathlib import Path
 
+from colmar import jsonout
 from services.jobs import JobSpec
 
 PHOTOMETRIC = ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm", "unseen_error_pct")
@@ -133,5 +134,5 @@ def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> 
         tracker.log_media(job_figures(job_dir, reconstructions), {"summary": evaluation["summary"]}, step=step)
     finally:
         tracker.finish()
-    (job_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+    (job_dir / "result.json").write_text(jsonout.dumps(result, indent=2) + "\n")
     return result

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from colmar import jsonout
 from colmar.cli import main
 from colmar.config import load_config
 from colmar.errors import ColmarError
@@ -190,6 +191,14 @@ def test_every_ablation_config_loads_and_changes_its_factor_only():
             != default, path.name
 
 
+def test_json_output_writes_nan_and_inf_as_null():
+    text = jsonout.dumps({"psnr": float("inf"), "lpips": float("nan"), "per_view": [float("-inf"), 21.5],
+                          "pair": (2, float("nan")), "name": "x"})
+    assert json.loads(text) == {"psnr": None, "lpips": None, "per_view": [None, 21.5], "pair": [2, None], "name": "x"}
+    with pytest.raises(TypeError, match="not JSON serializable"):
+        jsonout.dumps({"array": object()})
+
+
 def test_the_photometric_figure_draws_fits_with_no_error_or_nothing_observed(tmp_path):
     from PIL import Image
 
@@ -203,4 +212,9 @@ def test_the_photometric_figure_draws_fits_with_no_error_or_nothing_observed(tmp
             "perfect": fit(float("inf"), float("inf"), [float("inf")] * 2, [float("nan")] * 3),
             "saw nothing": fit(9.0, float("nan"), [9.0, 9.0], [0.0, 1.0, 0.0])}
     path = plot_photometric(fits, tmp_path / "photometric.png", "edge cases")
+    assert Image.open(path).size[0] >= 800
+    # as read back from metrics.json, where nan and inf are null
+    read_back = json.loads(jsonout.dumps(fits))
+    assert read_back["perfect"]["psnr"] is None and read_back["saw nothing"]["psnr_observed"] is None
+    path = plot_photometric(read_back, tmp_path / "photometric_read_back.png", "edge cases, from JSON")
     assert Image.open(path).size[0] >= 800

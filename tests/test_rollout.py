@@ -11,8 +11,13 @@ from colmar.cli import main
 from tests.conftest import shared_scene
 
 
+def _reject_constant(name: str):
+    raise AssertionError(f"{name} in JSON output: not JSON (RFC 8259); write null")
+
+
 def last_json_line(text: str) -> dict:
-    return json.loads(text.strip().splitlines()[-1])
+    """The last line of `text` parsed as strict JSON (no NaN / Infinity)."""
+    return json.loads(text.strip().splitlines()[-1], parse_constant=_reject_constant)
 
 
 def test_rollout_json_row_and_saved_episode(tmp_path, capsys):
@@ -196,7 +201,10 @@ def test_a_saved_episode_needs_no_scene_mesh_to_be_reconstructed(tmp_path, capsy
     assert not (tmp_path / "out").exists()
     (tmp_path / "test_views.npz").rename(episode / "test_views.npz")
     assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--iterations", "2", "--json"]) == 0
-    assert last_json_line(capsys.readouterr().out)["test_views"] == 32
+    result = last_json_line(capsys.readouterr().out)
+    assert result["test_views"] == 32
+    saved = last_json_line((tmp_path / "out" / "metrics.json").read_text().replace("\n", " "))
+    assert saved["psnr"] == result["psnr"] and saved["fit"]["views"] == result["views"]
 
 
 def test_rollout_figures_show_map_progress_and_trajectories(tmp_path):

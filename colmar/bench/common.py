@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import sys
@@ -10,6 +9,8 @@ import time
 from typing import Callable
 
 import numpy as np
+
+from colmar import jsonout
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
 
@@ -46,4 +47,4 @@ def report(title: str, rows: list[tuple[str, str]], payload: dict, as_json: bool
     for name, value in rows:
         print(f"  {name.ljust(width)}  {value}")
     if as_json:
-        print(json.dumps(payload))
+        print(jsonout.dumps(payload))

@@ -106,19 +106,21 @@ def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path
     figure, (left, right) = plt.subplots(1, 2, figsize=(max(8.0, 3.0 + 2.2 * len(labels)), 4.0))
     highest = 0.0
     for offset, key, name in ((-0.2, "psnr", "all pixels"), (0.2, "psnr_observed", "observed pixels")):
-        values = [fits[label][key] for label in labels]
+        values = np.array([fits[label][key] for label in labels], dtype=float)  # JSON null -> nan
         left.bar_label(left.bar(x + offset, values, 0.4, label=name), fmt="%.1f", fontsize=8)
-        finite = [value for value in values if np.isfinite(value)]  # a perfect view is inf dB, none seen nan
-        highest = max([highest, *finite])
+        highest = max([highest, *values[np.isfinite(values)]])
     left.set_ylabel("PSNR on held-out test views (dB)")
     left.set_ylim(0, 1.3 * highest or 1.0)  # room for the legend above the bars
     left.legend(loc="upper center", ncol=2, fontsize=8)
     # All test views have the same pixel count, so the mean of their MSEs is the error per pixel.
-    mse = np.array([np.mean(10.0 ** (-np.asarray(fits[label]["psnr_per_test_view"]) / 10.0)) for label in labels])
+    # A per-view PSNR is null in JSON only for a perfect view (inf dB): no error.
+    mse = np.array([np.mean(10.0 ** (-np.nan_to_num(np.array(fits[label]["psnr_per_test_view"], dtype=float),
+                                                    nan=np.inf) / 10.0)) for label in labels])
     bottom = np.zeros(len(labels))
     for key, name in ERROR_CLASSES.items():
         # A share is nan where a fit has no error at all: nothing to stack.
-        part = np.nan_to_num(mse * np.array([fits[label]["error_shares"]["squared_error"][key] for label in labels]))
+        part = np.nan_to_num(mse * np.array([fits[label]["error_shares"]["squared_error"][key] for label in labels],
+                                            dtype=float))
         right.bar(x, part, 0.6, bottom=bottom, label=name)
         bottom += part
     right.set_ylabel("mean squared colour error per pixel")

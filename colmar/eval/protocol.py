@@ -28,6 +28,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from colmar import jsonout
 from colmar.baselines import METHODS, REFERENCE_METHODS, check_method, make_policy, method_label
 from colmar.env import EnvConfig
 from colmar.errors import ColmarError
@@ -373,15 +374,15 @@ def write_outputs(out: Path, rows: list[dict], curves: list[dict], methods: Sequ
     out.mkdir(parents=True, exist_ok=True)
     paths = {name: out / name for name in ("results.jsonl", "curves.jsonl", "summary.csv", "tables.md",
                                            "protocol.json")}
-    paths["results.jsonl"].write_text("".join(json.dumps(row) + "\n" for row in rows))
-    paths["curves.jsonl"].write_text("".join(json.dumps(curve) + "\n" for curve in curves))
+    paths["results.jsonl"].write_text("".join(jsonout.dumps(row) + "\n" for row in rows))
+    paths["curves.jsonl"].write_text("".join(jsonout.dumps(curve) + "\n" for curve in curves))
     summary = summarise(rows, methods)
     with open(paths["summary.csv"], "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=summary_columns())
         writer.writeheader()
         writer.writerows(summary)
     paths["tables.md"].write_text(tables_markdown(summary, protocol))
-    paths["protocol.json"].write_text(json.dumps(protocol, indent=2) + "\n")
+    paths["protocol.json"].write_text(jsonout.dumps(protocol, indent=2) + "\n")
     if figures:
         paths["figures"] = out / "figures"
         plot_curves(curves, methods, paths["figures"])

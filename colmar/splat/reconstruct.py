@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from colmar import jsonout
 from colmar.errors import ColmarError, ConfigError
 from colmar.geometry import PinholeCamera
 
@@ -201,7 +202,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
               "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
               "scene": meta["metrics"].get("scene"), "seconds": round(time.perf_counter() - started, 1)}
     per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
-    (out / "metrics.json").write_text(json.dumps(
+    (out / "metrics.json").write_text(jsonout.dumps(
         {**result, "psnr_per_test_view": per_view, "error_shares": shares, "fit": _plain(stats),
          "fit_config": stats["config"]}, indent=2) + "\n")
     return result

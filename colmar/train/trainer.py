@@ -25,6 +25,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
+from colmar import jsonout
 from colmar.config import save_config, to_dict
 from colmar.env.reconstruction import REWARD_TERMS
 from colmar.errors import ColmarError
@@ -200,7 +201,7 @@ class Trainer:
                 while self.iteration < total:
                     metrics = self._iterate()
                     with open(self.run_dir / "metrics.jsonl", "a") as handle:
-                        handle.write(json.dumps(metrics) + "\n")
+                        handle.write(jsonout.dumps(metrics) + "\n")
                     tracker.log(metrics, step=self.iteration)
                     logged.append(metrics)
                     reward = metrics["episode_reward_mean"]
