@@ -241,7 +241,13 @@ def build_parser() -> argparse.ArgumentParser:
     stop.set_defaults(handler=_service, action="stop")
     submit = service_commands.add_parser(
         "submit", help="queue an evaluation job (the flags of `colmar evaluate`); prints its id",
-        epilog="env overrides: key.path=value on the env config, e.g. sensor.width=32")
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="the job runs in the service, which owns its output: DIR/jobs/ID/ under `service start --dir DIR`\n"
+               "(eval/ as `colmar evaluate --out` writes it, episodes/ and splats/ with --reconstruct, result.json),\n"
+               "and the W&B run eval-ID (job type eval); `colmar service show ID` prints the folder and the tables.\n"
+               "So evaluate's --out, --no-figures and --quiet have no counterpart: the figures go to W&B, and the\n"
+               "service shows no progress bar (`colmar service status` shows the jobs' states).\n"
+               "env overrides: key.path=value on the env config, e.g. sensor.width=32")
     _add_protocol_flags(submit)
     submit.add_argument("--workers", type=int, default=0,
                         help="0 runs the job's episodes in the service's process; K > 0 as Ray tasks on K CPUs")
