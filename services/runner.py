@@ -22,7 +22,8 @@ from pathlib import Path
 from colmar import jsonout
 from services.jobs import JobSpec
 
-PHOTOMETRIC = ("psnr", "psnr_observed", "ssim", "lpips", "depth_l1_cm", "unseen_error_pct")
+# the 3DGS metrics of a job, with the digits its table shows
+PHOTOMETRIC = {"psnr": 2, "psnr_observed": 2, "ssim": 3, "lpips": 3, "depth_l1_cm": 1, "unseen_error_pct": 1}
 
 
 def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) -> dict:
@@ -53,8 +54,8 @@ def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
 
     header = ["method", "PSNR (dB) ↑", "PSNR observed (dB) ↑", "SSIM ↑", "LPIPS ↓", "depth L1 (cm) ↓",
               "error on unseen surfaces (%)", "Gaussians"]
-    rows = [[method_label(method), *(f"{metrics[key]:.3f}" for key in PHOTOMETRIC), str(metrics["gaussians"])]
-            for method, metrics in reconstructions.items()]
+    rows = [[method_label(method), *(f"{metrics[key]:.{digits}f}" for key, digits in PHOTOMETRIC.items()),
+             str(metrics["gaussians"])] for method, metrics in reconstructions.items()]
     test_views = next(iter(reconstructions.values()))["test_views"]
     return "\n".join([f"## {fit_title(spec, test_views)}", "", *markdown_table(header, rows)])
 
