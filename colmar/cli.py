@@ -209,7 +209,8 @@ def build_parser() -> argparse.ArgumentParser:
     reconstruct.add_argument("--out", required=True,
                              help="output folder (gaussians.ply, test_views.png, test_errors.png, metrics.json)")
     reconstruct.add_argument("--backend", default="auto", choices=("auto", "cpu", "gsplat"),
-                             help="auto: gsplat on CUDA, else the CPU rasterizer")
+                             help="auto: gsplat where there is a GPU and its kernels build, else the CPU rasterizer "
+                                  "(saying why); gsplat: fail unless it can run")
     reconstruct.add_argument("--iterations", type=int, default=3000, help="optimisation steps (default 3000)")
     reconstruct.add_argument("--max-seconds", type=float, default=None, metavar="S",
                              help="stop the fit after S seconds whatever --iterations says (its JSON 'iterations' "

@@ -27,7 +27,7 @@ cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 BUNDLE=$(realpath -m "${BUNDLE:-device-bundle}")
 RESULTS=$(realpath -m "${RESULTS:-gpu-check-results}")
-STAGES=${STAGES:-build test fit}
+STAGES=${STAGES-build test fit}  # STAGES="" runs only the checks below
 CPU_PSNR=${CPU_PSNR:-}
 export TORCH_CUDA_ARCH_LIST=${TORCH_CUDA_ARCH_LIST:-9.0}  # H100/H200 (sm_90)
 if [ -d "$BUNDLE/wheels" ]; then
@@ -44,10 +44,29 @@ if [ -d "$BUNDLE/wheels" ]; then
   fi
 fi
 if ! command -v nvcc >/dev/null; then
-  wheel_cuda=$("$PY" -c "import nvidia, pathlib; print(next((str(p / 'cu13') for p in map(pathlib.Path, nvidia.__path__) if (p / 'cu13/bin/nvcc').exists()), ''))" 2>/dev/null || true)
-  [ -n "$wheel_cuda" ] && export CUDA_HOME="$wheel_cuda" PATH="$wheel_cuda/bin:$PATH"
+  # where torch's extension builder looks too: CUDA_HOME, /usr/local/cuda; then the PyPI wheels
+  if [ -x "${CUDA_HOME:-/usr/local/cuda}/bin/nvcc" ]; then
+    export CUDA_HOME=${CUDA_HOME:-/usr/local/cuda} PATH="${CUDA_HOME:-/usr/local/cuda}/bin:$PATH"
+  else
+    wheel_cuda=$("$PY" -c "import nvidia, pathlib; print(next((str(p / 'cu13') for p in map(pathlib.Path, nvidia.__path__) if (p / 'cu13/bin/nvcc').exists()), ''))" 2>/dev/null || true)
+    if [ -n "$wheel_cuda" ]; then
+      export CUDA_HOME="$wheel_cuda" PATH="$wheel_cuda/bin:$PATH"
+      # torch links extensions with -lcudart; the runtime wheel ships only libcudart.so.13
+      cudart_link=$(mktemp -d)
+      ln -s "$wheel_cuda/lib/libcudart.so.13" "$cudart_link/libcudart.so"
+      export LIBRARY_PATH="$cudart_link${LIBRARY_PATH:+:$LIBRARY_PATH}"
+    fi
+  fi
 fi
 command -v nvcc >/dev/null || { echo "gpu_check: no nvcc; install a CUDA toolkit or pip install \"nvidia-cuda-nvcc==13.2.*\"" >&2; exit 2; }
+# torch refuses to build extensions with an nvcc of another CUDA major version than its own: say so first
+nvcc_cuda=$(nvcc --version | sed -n 's/.*release \([0-9][0-9.]*\),.*/\1/p')
+torch_cuda=$("$PY" -c "import torch; print(torch.version.cuda or 'none')")
+if [ "${nvcc_cuda%%.*}" != "${torch_cuda%%.*}" ]; then
+  echo "gpu_check: nvcc ($(command -v nvcc)) is CUDA ${nvcc_cuda:-unknown}, torch is built for CUDA $torch_cuda;" \
+    "the major versions must match (set CUDA_HOME to a matching toolkit)" >&2
+  exit 2
+fi
 mkdir -p "$RESULTS"
 status=0
 if [[ " $STAGES " == *" build "* ]]; then

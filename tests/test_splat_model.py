@@ -358,3 +358,18 @@ def test_fit_stops_after_max_seconds(room_scene):
     _, stats = fit_gaussians(train, config=SplatFitConfig(iterations=100_000, max_seconds=0.5, init_voxel=0.3),
                              backend="cpu")
     assert 0 < stats["iterations"] < 100_000 and stats["seconds"] < 30
+
+
+def test_auto_backend_falls_back_to_the_cpu_when_gsplat_cannot_build(monkeypatch, capsys):
+    """On a GPU machine with no CUDA toolkit (gsplat's `_C` is None), auto fits on the CPU and says why;
+    an explicit gsplat is an error naming the cause."""
+    from colmar.errors import ColmarError
+    from colmar.splat.reconstruct import usable_backend
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setitem(sys.modules, "gsplat.cuda._backend", types.SimpleNamespace(_C=None))
+    assert usable_backend("auto") == "cpu"
+    assert "gsplat found no CUDA toolkit (nvcc)" in capsys.readouterr().err
+    with pytest.raises(ColmarError, match="--backend gsplat: gsplat found no CUDA toolkit"):
+        usable_backend("gsplat")
+    assert usable_backend("cpu") == "cpu"

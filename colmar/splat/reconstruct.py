@@ -141,12 +141,27 @@ def fit_config(iterations: int = 3000, max_seconds: float | None = None, overrid
     return dataclasses.replace(config, iterations=iterations, max_seconds=max_seconds)
 
 
-def _check_backend(backend: str) -> None:
-    """Before any work: the backend can run here (gsplat's first use builds its CUDA kernels, minutes)."""
+def usable_backend(backend: str) -> str:
+    """Before any work, the backend that will fit: "cpu" or "gsplat" (whose first use builds its CUDA
+    kernels, minutes). "auto" is gsplat where it can run, else the CPU rasterizer, saying why on
+    stderr when there is a GPU; a "gsplat" that cannot run is a ColmarError."""
     import torch
 
     if backend == "cpu" or (backend == "auto" and not torch.cuda.is_available()):
-        return
+        return "cpu"
+    try:
+        _check_gsplat(backend)
+    except ColmarError as error:
+        if backend != "auto":
+            raise
+        print(f"colmar reconstruct: {error}; fitting on the CPU rasterizer instead", file=sys.stderr)
+        return "cpu"
+    return "gsplat"
+
+
+def _check_gsplat(backend: str) -> None:
+    import torch
+
     if not torch.cuda.is_available():
         raise ColmarError("--backend gsplat needs a CUDA GPU and torch sees none here (torch.cuda.is_available() is "
                           "False); use --backend cpu, or auto (gsplat where there is a GPU, else the CPU rasterizer)")
@@ -182,7 +197,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     meta, views, points, colors = load_episode(episode)
     # The test views before the fit: a broken file or a moved mesh stops the command before minutes of fitting.
     test = episode_test_views(Path(episode), meta, views[0][3])
-    _check_backend(backend)  # last: on a GPU its first use may build gsplat's kernels (minutes)
+    backend = usable_backend(backend)  # last: on a GPU its first use may build gsplat's kernels (minutes)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
