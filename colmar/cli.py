@@ -211,6 +211,10 @@ def build_parser() -> argparse.ArgumentParser:
     reconstruct.add_argument("--backend", default="auto", choices=("auto", "cpu", "gsplat"),
                              help="auto: gsplat where there is a GPU and its kernels build, else the CPU rasterizer "
                                   "(saying why); gsplat: fail unless it can run")
+    reconstruct.add_argument("--score-tsdf-mesh", action="store_true",
+                             help="also render the episode's fused TSDF mesh at the test views and score it the "
+                                  "same way (JSON 'tsdf_mesh_psnr', metrics.json 'tsdf_mesh'; needs Open3D): "
+                                  "what the 3DGS fit adds to the team's own map")
     reconstruct.add_argument("--iterations", type=int, default=3000, help="optimisation steps (default 3000)")
     reconstruct.add_argument("--max-seconds", type=float, default=None, metavar="S",
                              help="stop the fit after S seconds whatever --iterations says (its JSON 'iterations' "
@@ -423,7 +427,8 @@ def _reconstruct(args) -> int:
         task = progress.add_task("fitting 3DGS", total=args.iterations)
         result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,
                                      lambda step, stats: progress.update(task, completed=step),
-                                     max_seconds=args.max_seconds, overrides=args.overrides)
+                                     max_seconds=args.max_seconds, overrides=args.overrides,
+                                     score_tsdf_mesh=args.score_tsdf_mesh)
     if args.json:
         print(jsonout.dumps(result))
     else:

@@ -207,6 +207,35 @@ def test_a_saved_episode_needs_no_scene_mesh_to_be_reconstructed(tmp_path, capsy
     assert saved["psnr"] == result["psnr"] and saved["fit"]["views"] == result["views"]
 
 
+def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys):
+    """--score-tsdf-mesh renders the episode's map at the test views as they were rendered: given the
+    scene's own mesh as its map, it reproduces the test views; a missing map stops before the fit."""
+    from colmar.scenes.spec import parse_scene_spec
+    from colmar.splat.reconstruct import episode_test_views, load_episode, tsdf_mesh_metrics
+    from colmar.splat.testviews import observed_masks
+
+    episode = tmp_path / "episode"
+    assert main(["rollout", "--method", "frontier", "--scene", "procedural:3:rooms=1", "--budget", "6",
+                 "--save-episode", str(episode), "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), "--iterations", "2",
+                 "--score-tsdf-mesh", "--json"]) == 0
+    result = last_json_line(capsys.readouterr().out)
+    mesh = json.loads((tmp_path / "out" / "metrics.json").read_text())["tsdf_mesh"]
+    # (psnr_observed may be null: on flat-coloured walls a map can match a view's few observed pixels exactly)
+    assert result["tsdf_mesh_psnr"] == mesh["psnr"] and 8 < mesh["psnr"] < 30 and 0 < mesh["ssim"] < 1
+
+    meta, views, _, _ = load_episode(episode)
+    test = episode_test_views(episode, meta, views[0][3])
+    parse_scene_spec("procedural:3:rooms=1")[0].load().mesh.export(episode / "tsdf_mesh.ply")
+    exact = tsdf_mesh_metrics(episode, meta, test, observed_masks(test, views))
+    assert exact["psnr"] > 40 and exact["depth_l1_cm"] < 0.1 and exact["ssim"] > 0.99
+
+    (episode / "tsdf_mesh.ply").unlink()
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out2"), "--score-tsdf-mesh"]) == 2
+    assert f"{episode / 'tsdf_mesh.ply'}: no such file" in capsys.readouterr().err
+    assert not (tmp_path / "out2").exists()
+
+
 def test_rollout_figures_show_map_progress_and_trajectories(tmp_path):
     from colmar.env import EnvConfig
     from colmar.rollout import run_episode

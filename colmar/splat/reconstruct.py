@@ -183,10 +183,12 @@ def _check_gsplat(backend: str) -> None:
 
 
 def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "auto", iterations: int = 3000,
-                        progress=None, max_seconds: float | None = None, overrides=()) -> dict:
+                        progress=None, max_seconds: float | None = None, overrides=(),
+                        score_tsdf_mesh: bool = False) -> dict:
     """Fit, score and write `out`; returns the metrics (JSON keys of `colmar reconstruct --json`).
     `max_seconds` stops the fit early (its "iterations" is then the steps run); `overrides`
-    ("init_voxel=0.05", ...) change `SplatFitConfig` fields (see `fit_config`)."""
+    ("init_voxel=0.05", ...) change `SplatFitConfig` fields (see `fit_config`); `score_tsdf_mesh`
+    also scores the episode's fused TSDF mesh on the same test views (`tsdf_mesh_metrics`)."""
     from colmar.splat.export import save_ply
     from colmar.splat.fit import evaluate_views, fit_gaussians
     from colmar.splat.metrics import error_shares, pixel_classes, psnr_per_image
@@ -197,12 +199,13 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     meta, views, points, colors = load_episode(episode)
     # The test views before the fit: a broken file or a moved mesh stops the command before minutes of fitting.
     test = episode_test_views(Path(episode), meta, views[0][3])
+    masks = observed_masks(test, views)
+    mesh_metrics = tsdf_mesh_metrics(Path(episode), meta, test, masks) if score_tsdf_mesh else None
     backend = usable_backend(backend)  # last: on a GPU its first use may build gsplat's kernels (minutes)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
                                   config, backend=backend, progress=progress)
-    masks = observed_masks(test, views)
     metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
     test_rgb = np.stack([view[0] for view in test])
     classes = pixel_classes(np.stack([view[1] for view in test]), masks)
@@ -216,11 +219,44 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
               "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
               "scene": meta["metrics"].get("scene"), "seconds": round(time.perf_counter() - started, 1)}
+    if mesh_metrics is not None:
+        result["tsdf_mesh_psnr"] = mesh_metrics["psnr"]
     per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
     (out / "metrics.json").write_text(jsonout.dumps(
         {**result, "psnr_per_test_view": per_view, "error_shares": shares, "fit": _plain(stats),
-         "fit_config": stats["config"]}, indent=2) + "\n")
+         "fit_config": stats["config"], **({"tsdf_mesh": mesh_metrics} if mesh_metrics is not None else {})},
+        indent=2) + "\n")
     return result
+
+
+def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -> dict:
+    """The team's own map as a reconstruction: the episode's fused TSDF mesh (tsdf_mesh.ply, vertex
+    colours) rendered at the test views as they were rendered (same supersampling) and scored as a
+    fit is; the 3DGS fit's PSNR over this one is what splatting adds to the map. Needs Open3D."""
+    import trimesh
+
+    from colmar.sensing.renderer import MeshRenderer
+    from colmar.splat.metrics import image_metrics
+
+    path = folder / "tsdf_mesh.ply"
+    if not path.is_file():
+        raise ColmarError(f"{path}: no such file; the TSDF mesh is saved by `colmar rollout --save-episode`")
+    try:
+        mesh = trimesh.load(path, force="mesh", process=False)
+        vertex_colors = mesh.visual.vertex_colors
+    except Exception as error:
+        raise ColmarError(f"{path}: unreadable TSDF mesh ({type(error).__name__}: {error})") from None
+    camera = test[0][3]
+    extrinsics = np.stack([view[2] for view in test])
+    if len(mesh.faces):
+        depth, rgb = MeshRenderer(mesh.vertices, mesh.faces, vertex_colors).render(
+            camera, extrinsics, supersample=meta.get("supersample", 1))
+    else:  # nothing fused: the map renders black
+        depth = np.zeros((len(test), camera.height, camera.width), np.float32)
+        rgb = np.zeros(depth.shape + (3,), np.uint8)
+    metrics = image_metrics(rgb.astype(np.float32) / 255.0, np.stack([view[0] for view in test]), depth,
+                            np.stack([view[1] for view in test]).astype(np.float32), masks)
+    return {key: round(float(value), 4) for key, value in metrics.items()}
 
 
 def _plain(stats: dict) -> dict:
