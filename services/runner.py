@@ -23,7 +23,8 @@ from colmar import jsonout
 from services.jobs import JobSpec
 
 # the 3DGS metrics of a job, with the digits its table shows
-PHOTOMETRIC = {"psnr": 2, "psnr_observed": 2, "ssim": 3, "lpips": 3, "depth_l1_cm": 1, "unseen_error_pct": 1}
+PHOTOMETRIC = {"psnr": 2, "psnr_observed": 2, "ssim": 3, "lpips": 3, "depth_l1_cm": 1, "unseen_error_pct": 1,
+               "tsdf_mesh_psnr": 2}
 
 
 def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) -> dict:
@@ -38,7 +39,7 @@ def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) ->
     episode, splat = job_dir / "episodes" / name, job_dir / "splats" / name
     run_episode(method, [first.source], episode_config(env_config, first), first.seed, save_episode=episode,
                 figures=episode)
-    return reconstruct_episode(episode, splat, iterations=spec.splat_iterations)
+    return reconstruct_episode(episode, splat, iterations=spec.splat_iterations, score_tsdf_mesh=True)
 
 
 def fit_title(spec: JobSpec, test_views: int) -> str:
@@ -53,7 +54,7 @@ def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
     from colmar.eval.protocol import markdown_table
 
     header = ["method", "PSNR (dB) ↑", "PSNR observed (dB) ↑", "SSIM ↑", "LPIPS ↓", "depth L1 (cm) ↓",
-              "error on unseen surfaces (%)", "Gaussians"]
+              "error on unseen surfaces (%)", "the team's TSDF mesh: PSNR (dB)", "Gaussians"]
     rows = [[method_label(method), *(f"{metrics[key]:.{digits}f}" for key, digits in PHOTOMETRIC.items()),
              str(metrics["gaussians"])] for method, metrics in reconstructions.items()]
     test_views = next(iter(reconstructions.values()))["test_views"]

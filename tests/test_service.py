@@ -75,7 +75,7 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
     rows = [json.loads(line) for line in (job_dir / "eval" / "results.jsonl").read_text().splitlines()]
     assert [(r["method"], r["agents"], r["budget"], r["seed"]) for r in rows] == [("random", 1, 12, 0)]
     splat = result["reconstructions"]["random"]
-    assert splat["psnr"] > 5 and splat["gaussians"] > 0
+    assert splat["psnr"] > 5 and splat["gaussians"] > 0 and splat["tsdf_mesh_psnr"] > 5  # the map, scored beside
     assert "## 3DGS on 32 held-out test views" in result["tables"] and "| random | " in result["tables"]
     for name in ("episodes/random/views.npz", "episodes/random/tsdf_mesh.ply", "episodes/random/map_progress.png",
                  "splats/random/gaussians.ply", "splats/random/test_views.png", "splats/photometric.png",
@@ -91,6 +91,7 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
     history = history_rows(records)
     assert history[-1]["random/N1_T12/coverage_mean"] == pytest.approx(rows[0]["coverage"])
     assert history[-1]["random/3dgs/psnr"] == pytest.approx(splat["psnr"])
+    assert history[-1]["random/3dgs/tsdf_mesh_psnr"] == pytest.approx(splat["tsdf_mesh_psnr"])
     images = {path.name.split("_")[0] for path in (run_file.parent / "files" / "media").rglob("*.png")}
     assert {"test", "map", "coverage", "photometric"} <= images, images
     assert list((run_file.parent / "files" / "media" / "table").rglob("summary*.table.json"))
