@@ -213,8 +213,8 @@ def test_the_photometric_figure_draws_fits_with_no_error_or_nothing_observed(tmp
             "saw nothing": fit(9.0, float("nan"), [9.0, 9.0], [0.0, 1.0, 0.0])}
     path = plot_photometric(fits, tmp_path / "photometric.png", "edge cases")
     assert Image.open(path).size[0] >= 800
-    # as read back from metrics.json, where nan and inf are null
-    read_back = json.loads(jsonout.dumps(fits))
+    # as read back from metrics.json, where nan and inf are null; with the TSDF mesh's PSNR beside
+    read_back = {label: {**fit, "tsdf_mesh_psnr": 15.0} for label, fit in json.loads(jsonout.dumps(fits)).items()}
     assert read_back["perfect"]["psnr"] is None and read_back["saw nothing"]["psnr_observed"] is None
     path = plot_photometric(read_back, tmp_path / "photometric_read_back.png", "edge cases, from JSON")
     assert Image.open(path).size[0] >= 800

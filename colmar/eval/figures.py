@@ -93,9 +93,10 @@ ERROR_CLASSES = {"observed": "surfaces the team saw", "unseen_surface": "surface
 
 def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path:
     """One PNG comparing 3DGS fits of several methods (label -> its reconstruct metrics.json): PSNR
-    on the held-out test views, all pixels and observed pixels; and the mean squared colour error,
-    each bar split by where the error lies (error_shares): a height is the total error, so the
-    split says whether a method lost to what it never saw or to how its views fit."""
+    on the held-out test views, all pixels and observed pixels (and, where every fit scored it, the
+    team's TSDF mesh on all pixels); and the mean squared colour error, each bar split by where the
+    error lies (error_shares): a height is the total error, so the split says whether a method lost
+    to what it never saw or to how its views fit."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -105,13 +106,18 @@ def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path
     x = np.arange(len(labels))
     figure, (left, right) = plt.subplots(1, 2, figsize=(max(8.0, 3.0 + 2.2 * len(labels)), 4.0))
     highest = 0.0
-    for offset, key, name in ((-0.2, "psnr", "all pixels"), (0.2, "psnr_observed", "observed pixels")):
+    bars = [("psnr", "3DGS, all pixels"), ("psnr_observed", "3DGS, observed pixels")]
+    if all("tsdf_mesh_psnr" in fit for fit in fits.values()):
+        bars.append(("tsdf_mesh_psnr", "the team's TSDF mesh, all pixels"))
+    width = 0.8 / len(bars)
+    for index, (key, name) in enumerate(bars):
         values = np.array([fits[label][key] for label in labels], dtype=float)  # JSON null -> nan
-        left.bar_label(left.bar(x + offset, values, 0.4, label=name), fmt="%.1f", fontsize=8)
+        offset = (index - (len(bars) - 1) / 2) * width
+        left.bar_label(left.bar(x + offset, values, width, label=name), fmt="%.1f", fontsize=8)
         highest = max([highest, *values[np.isfinite(values)]])
     left.set_ylabel("PSNR on held-out test views (dB)")
-    left.set_ylim(0, 1.3 * highest or 1.0)  # room for the legend above the bars
-    left.legend(loc="upper center", ncol=2, fontsize=8)
+    left.set_ylim(0, (1.15 + 0.13 * len(bars)) * highest or 1.0)  # room for the legend above the bars
+    left.legend(loc="upper center", fontsize=8)
     # All test views have the same pixel count, so the mean of their MSEs is the error per pixel.
     # A per-view PSNR is null in JSON only for a perfect view (inf dB): no error.
     mse = np.array([np.mean(10.0 ** (-np.nan_to_num(np.array(fits[label]["psnr_per_test_view"], dtype=float),
