@@ -112,9 +112,12 @@ def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path
     width = 0.8 / len(bars)
     for index, (key, name) in enumerate(bars):
         values = np.array([fits[label][key] for label in labels], dtype=float)  # JSON null -> nan
+        finite = np.isfinite(values)  # a perfect fit is inf dB, nothing observed nan: a label, no bar
         offset = (index - (len(bars) - 1) / 2) * width
-        left.bar_label(left.bar(x + offset, values, width, label=name), fmt="%.1f", fontsize=8)
-        highest = max([highest, *values[np.isfinite(values)]])
+        drawn = left.bar(x + offset, np.where(finite, values, 0.0), width, label=name)
+        left.bar_label(drawn, [f"{value:.1f}" if ok else ("inf" if value > 0 else "n/a")
+                               for value, ok in zip(values, finite)], fontsize=8)
+        highest = max([highest, *values[finite]])
     left.set_ylabel("PSNR on held-out test views (dB)")
     left.set_ylim(0, (1.15 + 0.13 * len(bars)) * highest or 1.0)  # room for the legend above the bars
     left.legend(loc="upper center", fontsize=8)
