@@ -230,6 +230,9 @@ def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys):
     exact = tsdf_mesh_metrics(episode, meta, test, observed_masks(test, views))
     assert exact["psnr"] > 40 and exact["depth_l1_cm"] < 0.1 and exact["ssim"] > 0.99
 
+    (episode / "tsdf_mesh.ply").write_text("not a mesh")
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out2"), "--score-tsdf-mesh"]) == 2
+    assert f"{episode / 'tsdf_mesh.ply'}: unreadable TSDF mesh (ValueError" in capsys.readouterr().err
     (episode / "tsdf_mesh.ply").unlink()
     assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out2"), "--score-tsdf-mesh"]) == 2
     assert f"{episode / 'tsdf_mesh.ply'}: no such file" in capsys.readouterr().err
