@@ -195,7 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Fit 3D Gaussians to an episode's 128x96 RGB-D views (initialised from its TSDF cloud) and\n"
                     "score them on the scene's held-out test views (JSON 'test_views'), which depend on the scene\n"
                     "and a seed only, never on a policy; the rollout saves them with the episode (test_views.npz),\n"
-                    "so neither the scene mesh nor Open3D is needed here.\n"
+                    "so neither the scene mesh nor Open3D is needed here (but for --score-tsdf-mesh).\n"
                     "PSNR is given over all pixels and over the pixels some episode view saw (psnr_observed);\n"
                     "unseen_error_pct is the share of the squared colour error on surfaces no episode view saw:\n"
                     "what the team missed, which no fit can paint (metrics.json 'error_shares' has the split).\n\n"
