@@ -20,8 +20,9 @@
 # The bundle's wheels are installed to device-bundle/site (PYTHONPATH); tests that need Open3D are left out.
 #
 # nvcc: the machine's CUDA toolkit, or the PyPI wheels of torch's CUDA version (torch 2.15 is
-# cu13.2: pip install "nvidia-cuda-nvcc==13.2.*", which pulls nvidia-nvvm and nvidia-cuda-crt;
-# CUDA 13 wheels install under nvidia/cu13/). The major version must match torch's.
+# cu13.2: the `gpu` extra, which `make setup` installs on a machine with an NVIDIA driver and no
+# toolkit; CUDA 13 wheels install under nvidia/cu13/). The major version must match torch's. No GPU
+# is needed to build: STAGES=build on a CPU machine fills the extension cache (TORCH_EXTENSIONS_DIR).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -48,17 +49,11 @@ if ! command -v nvcc >/dev/null; then
   if [ -x "${CUDA_HOME:-/usr/local/cuda}/bin/nvcc" ]; then
     export CUDA_HOME=${CUDA_HOME:-/usr/local/cuda} PATH="${CUDA_HOME:-/usr/local/cuda}/bin:$PATH"
   else
-    wheel_cuda=$("$PY" -c "import nvidia, pathlib; print(next((str(p / 'cu13') for p in map(pathlib.Path, nvidia.__path__) if (p / 'cu13/bin/nvcc').exists()), ''))" 2>/dev/null || true)
-    if [ -n "$wheel_cuda" ]; then
-      export CUDA_HOME="$wheel_cuda" PATH="$wheel_cuda/bin:$PATH"
-      # torch links extensions with -lcudart; the runtime wheel ships only libcudart.so.13
-      cudart_link=$(mktemp -d)
-      ln -s "$wheel_cuda/lib/libcudart.so.13" "$cudart_link/libcudart.so"
-      export LIBRARY_PATH="$cudart_link${LIBRARY_PATH:+:$LIBRARY_PATH}"
-    fi
+    # CUDA_HOME, PATH and a libcudart.so link for the linker, as colmar itself sets them
+    eval "$("$PY" -m colmar.splat.toolkit)"
   fi
 fi
-command -v nvcc >/dev/null || { echo "gpu_check: no nvcc; install a CUDA toolkit or pip install \"nvidia-cuda-nvcc==13.2.*\"" >&2; exit 2; }
+command -v nvcc >/dev/null || { echo "gpu_check: no nvcc; install a CUDA toolkit, or COLMAR_GPU=1 make setup (the gpu extra)" >&2; exit 2; }
 # torch refuses to build extensions with an nvcc of another CUDA major version than its own: say so first
 nvcc_cuda=$(nvcc --version | sed -n 's/.*release \([0-9][0-9.]*\),.*/\1/p')
 torch_cuda=$("$PY" -c "import torch; print(torch.version.cuda or 'none')")
@@ -70,7 +65,9 @@ fi
 mkdir -p "$RESULTS"
 status=0
 if [[ " $STAGES " == *" build "* ]]; then
-  nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv | tee "$RESULTS/gpu.txt"
+  # nvcc needs no GPU: the kernels can be built ahead on a machine without one
+  { nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv 2>/dev/null || echo "no GPU (nvidia-smi)"; } \
+    | tee "$RESULTS/gpu.txt"
   "$PY" -c "import torch; print('torch', torch.__version__, 'cuda', torch.version.cuda)" | tee -a "$RESULTS/gpu.txt"
   start=$(date +%s)
   # VERBOSE=1: gsplat prints the compiler's output, kept in build.txt when the build fails.

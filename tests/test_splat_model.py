@@ -373,3 +373,35 @@ def test_auto_backend_falls_back_to_the_cpu_when_gsplat_cannot_build(monkeypatch
     with pytest.raises(ColmarError, match="--backend gsplat: gsplat found no CUDA toolkit"):
         usable_backend("gsplat")
     assert usable_backend("cpu") == "cpu"
+
+
+def test_the_gpu_extras_nvcc_is_found_where_torch_looks_for_none(tmp_path, monkeypatch):
+    """The PyPI nvcc (site-packages/nvidia/cu13/bin) becomes CUDA_HOME for torch's extension builder,
+    with a libcudart.so link for its -lcudart; a toolkit torch finds by itself is left alone."""
+    import os
+
+    import nvidia
+    from torch.utils.cpp_extension import _find_cuda_home
+
+    from colmar.splat import toolkit
+
+    home = tmp_path / "site" / "nvidia" / "cu13"
+    (home / "bin").mkdir(parents=True)
+    (home / "lib").mkdir()
+    (home / "bin" / "nvcc").write_text("#!/bin/sh\n")
+    (home / "bin" / "nvcc").chmod(0o755)
+    (home / "lib" / "libcudart.so.13").write_bytes(b"")
+    monkeypatch.setattr(nvidia, "__path__", [str(home.parent)])
+    monkeypatch.setattr(toolkit, "SYSTEM_CUDA_HOME", tmp_path / "no-system-cuda")
+    monkeypatch.setenv("COLMAR_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))  # no nvcc on PATH
+    for name in ("CUDA_HOME", "CUDA_PATH", "LIBRARY_PATH"):
+        monkeypatch.delenv(name, raising=False)
+    assert _find_cuda_home() is None  # what gsplat asks before it builds or loads its kernels
+
+    changes = toolkit.use_wheel_toolkit()
+    assert changes["CUDA_HOME"] == str(home) == _find_cuda_home()
+    assert os.environ["PATH"].split(os.pathsep)[0] == str(home / "bin")
+    link = Path(changes["LIBRARY_PATH"]) / "libcudart.so"
+    assert link.resolve() == (home / "lib" / "libcudart.so.13").resolve()
+    assert toolkit.use_wheel_toolkit() == {}  # found now: nothing more to set

@@ -370,6 +370,9 @@ def rasterization(means: Tensor, quats: Tensor, scales: Tensor, opacities: Tenso
         if not means.is_cuda:
             raise ValueError("backend 'gsplat' needs CUDA tensors (gsplat has no CPU rasterizer); "
                              "use backend 'cpu' or 'auto'")
+        from colmar.splat.toolkit import use_wheel_toolkit
+
+        use_wheel_toolkit()  # before gsplat's kernels load (at its first CUDA call)
         import gsplat
 
         return gsplat.rasterization(means, quats, scales, opacities, colors, viewmats, Ks, width, height,

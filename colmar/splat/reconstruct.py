@@ -165,6 +165,9 @@ def _check_gsplat(backend: str) -> None:
     if not torch.cuda.is_available():
         raise ColmarError("--backend gsplat needs a CUDA GPU and torch sees none here (torch.cuda.is_available() is "
                           "False); use --backend cpu, or auto (gsplat where there is a GPU, else the CPU rasterizer)")
+    from colmar.splat.toolkit import use_wheel_toolkit
+
+    use_wheel_toolkit()  # the `gpu` extra's nvcc, which torch does not look for
     try:
         import gsplat  # noqa: F401
     except ImportError as error:
