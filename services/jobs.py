@@ -23,6 +23,7 @@ from typing import Iterator
 from colmar import jsonout
 from colmar.errors import ColmarError
 
+
 @dataclass(frozen=True)
 class JobSpec:
     methods: list[str]

@@ -9,7 +9,6 @@ from colmar.env import EnvConfig, ReconstructionEnv
 from colmar.env.batched import BatchedEnvs
 from colmar.env.collision import resolve_moves
 from colmar.env.config import ObservationConfig, SensorConfig
-from colmar.env.observations import EGO_CHANNELS
 from colmar.env.primitives import apply_primitives
 from colmar.mapping.occupancy import frontier_mask
 from colmar.scenes.procedural import eval_seeds

@@ -113,7 +113,7 @@ def project_gaussians(means: Tensor, quats: Tensor, scales: Tensor, opacities: T
 
 def _colors_per_camera(means: Tensor, colors: Tensor, viewmats: Tensor, sh_degree: Optional[int]) -> Tensor:
     """(C,N,D) post-activation colours, evaluating SH like gsplat (clamp_min(sh + 0.5, 0))."""
-    C, N = viewmats.shape[0], means.shape[0]
+    C = viewmats.shape[0]
     if sh_degree is None:
         if colors.dim() == 2:
             return torch.broadcast_to(colors[None], (C,) + colors.shape)
