@@ -152,11 +152,10 @@ def run_demo(args) -> int:
                "evaluation_job": evaluation["out"], "seconds": round(time.perf_counter() - started, 1)}
     (out / "summary.json").write_text(jsonout.dumps(summary, indent=2) + "\n")
     print(evaluation["tables"])
-    from services.runner import PHOTOMETRIC
+    from services.runner import photometric_line
 
     for method, metrics in evaluation["reconstructions"].items():
-        print(f"3DGS of {method_label(method)} on held-out test views: " + ", ".join(
-            f"{key} {metrics[key]}" for key in PHOTOMETRIC))
+        print(f"3DGS of {method_label(method)} on held-out test views: " + photometric_line(metrics))
     job = Path(evaluation["out"]).relative_to(out.resolve())
     print(f"results in {out.resolve()}: overview.png, run/ (metrics, checkpoints, W&B files, "
           f"figures/training_dynamics.png), {job}/ (the evaluation job: eval/ tables and figures, episodes/, "

@@ -89,7 +89,7 @@ if [[ " $STAGES " == *" fit "* ]]; then
       2> "$RESULTS/reconstruct-gsplat.err" | tail -1 > "$RESULTS/reconstruct-gsplat.json"; then
     cat "$RESULTS/reconstruct-gsplat.json"
     if [ -n "$CPU_PSNR" ]; then  # `not <`: a NaN PSNR fails too
-      "$PY" -c "import json, sys; gpu = json.load(open(sys.argv[1]))['psnr']; cpu = float(sys.argv[2])
+      "$PY" -c "import json, sys; gpu = json.load(open(sys.argv[1]))['psnr']; cpu = float(sys.argv[2]); gpu = float('nan') if gpu is None else gpu
 print(f'gsplat {gpu:.4f} dB, CPU {cpu:.4f} dB, difference {gpu - cpu:+.4f} dB (expected within 0.5)')
 sys.exit(not abs(gpu - cpu) < 0.5)" "$RESULTS/reconstruct-gsplat.json" "$CPU_PSNR" | tee "$RESULTS/psnr-difference.txt" \
         || status=1

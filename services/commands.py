@@ -67,7 +67,7 @@ def print_table(rows: list[list[str]]) -> None:
 
 def describe_job(entry: dict) -> str:
     """What `colmar service show` prints: the spec, then the tables and 3DGS figures or the traceback."""
-    from services.runner import PHOTOMETRIC
+    from services.runner import PHOTOMETRIC, photometric_line
 
     lines = [f"job {entry['id']}: {entry['state']} (attempts {entry['attempts']}, submitted "
              f"{_age(entry['submitted'])}, ran {_duration(entry)})", "spec: " + json.dumps(
@@ -78,9 +78,7 @@ def describe_job(entry: dict) -> str:
         result = entry["result"]
         lines += ["", f"files: {result['out']}", "", result["tables"].rstrip()]
         for method, metrics in result["reconstructions"].items():
-            shown = {key: metrics.get(key) for key in (*PHOTOMETRIC, "gaussians", "seconds")}
-            lines.append(f"3DGS of {method}: " + ", ".join(  # null: undefined (e.g. nothing observed)
-                f"{key} {'n/a' if value is None else value}" for key, value in shown.items()))
+            lines.append(f"3DGS of {method}: " + photometric_line(metrics, (*PHOTOMETRIC, "gaussians", "seconds")))
     return "\n".join(lines)
 
 

@@ -27,6 +27,11 @@ PHOTOMETRIC = {"psnr": 2, "psnr_observed": 2, "ssim": 3, "lpips": 3, "depth_l1_c
                "tsdf_mesh_psnr": 2}
 
 
+def photometric_line(metrics: dict, keys=tuple(PHOTOMETRIC)) -> str:
+    """`psnr 24.1, ...` of a fit's metrics as read back from the store (null: undefined, e.g. nothing observed)."""
+    return ", ".join(f"{key} {'n/a' if metrics.get(key) is None else metrics[key]}" for key in keys)
+
+
 def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) -> dict:
     from colmar.eval.protocol import Episode, episode_config, method_file_name
     from colmar.rollout import run_episode

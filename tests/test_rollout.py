@@ -2,6 +2,7 @@
 
 import json
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -207,7 +208,7 @@ def test_a_saved_episode_needs_no_scene_mesh_to_be_reconstructed(tmp_path, capsy
     assert saved["psnr"] == result["psnr"] and saved["fit"]["views"] == result["views"]
 
 
-def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys):
+def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys, monkeypatch):
     """--score-tsdf-mesh renders the episode's map at the test views as they were rendered: given the
     scene's own mesh as its map, it reproduces the test views; a missing map stops before the fit."""
     from colmar.scenes.spec import parse_scene_spec
@@ -236,6 +237,9 @@ def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys):
     (episode / "tsdf_mesh.ply").unlink()
     assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out2"), "--score-tsdf-mesh"]) == 2
     assert f"{episode / 'tsdf_mesh.ply'}: no such file" in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, "colmar.sensing.renderer", None)  # as where Open3D does not import
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out2"), "--score-tsdf-mesh"]) == 2
+    assert "--score-tsdf-mesh renders with Open3D, which does not import here" in capsys.readouterr().err
     assert not (tmp_path / "out2").exists()
 
 

@@ -367,6 +367,7 @@ def test_auto_backend_falls_back_to_the_cpu_when_gsplat_cannot_build(monkeypatch
     from colmar.splat.reconstruct import usable_backend
 
     monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr("colmar.splat.toolkit.use_wheel_toolkit", lambda: {})  # leave this process's env alone
     monkeypatch.setitem(sys.modules, "gsplat.cuda._backend", types.SimpleNamespace(_C=None))
     assert usable_backend("auto") == "cpu"
     assert "gsplat found no CUDA toolkit (nvcc)" in capsys.readouterr().err
@@ -398,6 +399,10 @@ def test_the_gpu_extras_nvcc_is_found_where_torch_looks_for_none(tmp_path, monke
     for name in ("CUDA_HOME", "CUDA_PATH", "LIBRARY_PATH"):
         monkeypatch.delenv(name, raising=False)
     assert _find_cuda_home() is None  # what gsplat asks before it builds or loads its kernels
+    runtime_only = tmp_path / "usr-local-cuda"  # libraries, no compiler: torch picks it, gsplat finds no nvcc
+    (runtime_only / "lib64").mkdir(parents=True)
+    monkeypatch.setattr(toolkit, "SYSTEM_CUDA_HOME", runtime_only)
+    assert not toolkit.toolkit_found()
 
     changes = toolkit.use_wheel_toolkit()
     assert changes["CUDA_HOME"] == str(home) == _find_cuda_home()

@@ -238,9 +238,13 @@ def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -
     fit is; the 3DGS fit's PSNR over this one is what splatting adds to the map. Needs Open3D."""
     import trimesh
 
-    from colmar.sensing.renderer import MeshRenderer
     from colmar.splat.metrics import image_metrics
 
+    try:
+        from colmar.sensing.renderer import MeshRenderer
+    except ImportError as error:
+        raise ColmarError(f"--score-tsdf-mesh renders with Open3D, which does not import here ({error}); "
+                          f"leave the flag out, or run where `make setup` installed COLMAR") from None
     path = folder / "tsdf_mesh.ply"
     if not path.is_file():
         raise ColmarError(f"{path}: no such file; the TSDF mesh is saved by `colmar rollout --save-episode`")

@@ -19,9 +19,13 @@ SYSTEM_CUDA_HOME = Path("/usr/local/cuda")
 
 
 def toolkit_found() -> bool:
-    """Whether torch's extension builder finds a CUDA toolkit by itself."""
-    return bool(os.environ.get("CUDA_HOME") or os.environ.get("CUDA_PATH") or shutil.which("nvcc")
-                or SYSTEM_CUDA_HOME.exists())
+    """Whether torch's extension builder finds a CUDA toolkit with an nvcc by itself: the folder it
+    picks (CUDA_HOME, CUDA_PATH, nvcc on PATH, /usr/local/cuda, in that order) holds bin/nvcc. A
+    runtime-only /usr/local/cuda (libraries, no compiler) does not count."""
+    if shutil.which("nvcc"):
+        return True
+    home = os.environ.get("CUDA_HOME") or os.environ.get("CUDA_PATH") or SYSTEM_CUDA_HOME
+    return (Path(home) / "bin" / "nvcc").is_file()
 
 
 def wheel_cuda_home() -> Path | None:
@@ -36,18 +40,22 @@ def wheel_cuda_home() -> Path | None:
     return None
 
 
-def _cudart_link_folder(home: Path) -> Path:
-    """A folder holding libcudart.so -> the wheel's libcudart.so.13 (for the linker only)."""
+def _cudart_link_folder(home: Path) -> Path | None:
+    """A folder holding libcudart.so -> the wheel's libcudart.so.13 (for the linker only); None where
+    the cache is not writable (kernels built before still load; a new build then fails to link)."""
     from colmar.scenes.cache import cache_dir
 
     folder = cache_dir() / "cudart-link"
-    folder.mkdir(parents=True, exist_ok=True)
     link, target = folder / "libcudart.so", home / "lib" / "libcudart.so.13"
-    if not (link.is_symlink() and Path(os.readlink(link)) == target):
-        temporary = folder / f".libcudart.so.{os.getpid()}"
-        temporary.unlink(missing_ok=True)
-        temporary.symlink_to(target)
-        temporary.replace(link)  # atomic: concurrent processes never see a missing link
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not (link.is_symlink() and Path(os.readlink(link)) == target):
+            temporary = folder / f".libcudart.so.{os.getpid()}"
+            temporary.unlink(missing_ok=True)
+            temporary.symlink_to(target)
+            temporary.replace(link)  # atomic: concurrent processes never see a missing link
+    except OSError:
+        return None
     return folder
 
 
@@ -59,9 +67,11 @@ def use_wheel_toolkit() -> dict[str, str]:
     home = wheel_cuda_home()
     if home is None:
         return {}
-    library_path = os.environ.get("LIBRARY_PATH")
-    changes = {"CUDA_HOME": str(home), "PATH": f"{home / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}",
-               "LIBRARY_PATH": str(_cudart_link_folder(home)) + (f"{os.pathsep}{library_path}" if library_path else "")}
+    changes = {"CUDA_HOME": str(home), "PATH": f"{home / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}"}
+    link_folder = _cudart_link_folder(home)
+    if link_folder is not None:
+        library_path = os.environ.get("LIBRARY_PATH")
+        changes["LIBRARY_PATH"] = str(link_folder) + (f"{os.pathsep}{library_path}" if library_path else "")
     os.environ.update(changes)
     return changes
 
