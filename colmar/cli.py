@@ -213,8 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
                                   "(saying why); gsplat: fail unless it can run")
     reconstruct.add_argument("--score-tsdf-mesh", action="store_true",
                              help="also render the episode's fused TSDF mesh at the test views and score it the "
-                                  "same way (JSON 'tsdf_mesh_psnr', metrics.json 'tsdf_mesh'; needs Open3D): "
-                                  "what the 3DGS fit adds to the team's own map")
+                                  "same way (JSON 'tsdf_mesh_psnr', metrics.json 'tsdf_mesh', test_views_tsdf_mesh.png: "
+                                  "ground truth | mesh | 3DGS; needs Open3D): what the 3DGS fit adds to the team's map")
     reconstruct.add_argument("--iterations", type=int, default=3000, help="optimisation steps (default 3000)")
     reconstruct.add_argument("--max-seconds", type=float, default=None, metavar="S",
                              help="stop the fit after S seconds whatever --iterations says (its JSON 'iterations' "

@@ -224,11 +224,15 @@ def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys, monkeypatch):
     mesh = json.loads((tmp_path / "out" / "metrics.json").read_text())["tsdf_mesh"]
     # (psnr_observed may be null: on flat-coloured walls a map can match a view's few observed pixels exactly)
     assert result["tsdf_mesh_psnr"] == mesh["psnr"] and 8 < mesh["psnr"] < 30 and 0 < mesh["ssim"] < 1
+    from PIL import Image
+
+    # ground truth | the team's TSDF mesh | 3DGS, 3 test views a row
+    assert np.asarray(Image.open(tmp_path / "out" / "test_views_tsdf_mesh.png")).shape == (11 * 96, 9 * 128, 3)
 
     meta, views, _, _ = load_episode(episode)
     test = episode_test_views(episode, meta, views[0][3])
     parse_scene_spec("procedural:3:rooms=1")[0].load().mesh.export(episode / "tsdf_mesh.ply")
-    exact = tsdf_mesh_metrics(episode, meta, test, observed_masks(test, views))
+    exact, _ = tsdf_mesh_metrics(episode, meta, test, observed_masks(test, views))
     assert exact["psnr"] > 40 and exact["depth_l1_cm"] < 0.1 and exact["ssim"] > 0.99
 
     (episode / "tsdf_mesh.ply").write_text("not a mesh")

@@ -108,10 +108,11 @@ def _save_grid(path: Path, tiles: list[np.ndarray], columns: int) -> None:
     Image.fromarray(np.concatenate(rows, axis=0)).save(path)
 
 
-def _comparison_tiles(rendered: np.ndarray, views: list) -> list[np.ndarray]:
-    """(ground truth | render) of each test view."""
-    return [np.concatenate([np.asarray(view[0]), np.rint(image * 255).astype(np.uint8)], axis=1)
-            for image, view in zip(rendered, views)]
+def _comparison_tiles(renders: list[np.ndarray], views: list) -> list[np.ndarray]:
+    """(ground truth | each of `renders`, (V, H, W, 3) floats in [0, 1]) of each test view."""
+    return [np.concatenate([np.asarray(view[0]), *(np.rint(render[index] * 255).astype(np.uint8)
+                                                   for render in renders)], axis=1)
+            for index, view in enumerate(views)]
 
 
 def _error_tiles(rendered: np.ndarray, views: list, unseen_surface: np.ndarray) -> list[np.ndarray]:
@@ -203,7 +204,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     # The test views before the fit: a broken file or a moved mesh stops the command before minutes of fitting.
     test = episode_test_views(Path(episode), meta, views[0][3])
     masks = observed_masks(test, views)
-    mesh_metrics = tsdf_mesh_metrics(Path(episode), meta, test, masks) if score_tsdf_mesh else None
+    mesh_metrics, mesh_rgb = (tsdf_mesh_metrics(Path(episode), meta, test, masks) if score_tsdf_mesh
+                              else (None, None))
     backend = usable_backend(backend)  # last: on a GPU its first use may build gsplat's kernels (minutes)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -214,7 +216,9 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     classes = pixel_classes(np.stack([view[1] for view in test]), masks)
     shares = error_shares(rendered, test_rgb, classes)
     save_ply(params, out / "gaussians.ply")
-    _save_grid(out / "test_views.png", _comparison_tiles(rendered, test), COMPARISON_COLUMNS)
+    _save_grid(out / "test_views.png", _comparison_tiles([rendered], test), COMPARISON_COLUMNS)
+    if mesh_metrics is not None:
+        _save_grid(out / "test_views_tsdf_mesh.png", _comparison_tiles([mesh_rgb, rendered], test), 3)
     _save_grid(out / "test_errors.png", _error_tiles(rendered, test, classes["unseen_surface"]),
                2 * COMPARISON_COLUMNS)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
@@ -232,10 +236,11 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     return result
 
 
-def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -> dict:
+def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -> tuple[dict, np.ndarray]:
     """The team's own map as a reconstruction: the episode's fused TSDF mesh (tsdf_mesh.ply, vertex
     colours) rendered at the test views as they were rendered (same supersampling) and scored as a
-    fit is; the 3DGS fit's PSNR over this one is what splatting adds to the map. Needs Open3D."""
+    fit is; the 3DGS fit's PSNR over this one is what splatting adds to the map. Returns (metrics,
+    the renders (V, H, W, 3) float32 in [0, 1]). Needs Open3D."""
     import trimesh
 
     from colmar.splat.metrics import image_metrics
@@ -261,9 +266,10 @@ def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -
     else:  # nothing fused: the map renders black
         depth = np.zeros((len(test), camera.height, camera.width), np.float32)
         rgb = np.zeros(depth.shape + (3,), np.uint8)
-    metrics = image_metrics(rgb.astype(np.float32) / 255.0, np.stack([view[0] for view in test]), depth,
+    rendered = rgb.astype(np.float32) / 255.0
+    metrics = image_metrics(rendered, np.stack([view[0] for view in test]), depth,
                             np.stack([view[1] for view in test]).astype(np.float32), masks)
-    return {key: round(float(value), 4) for key, value in metrics.items()}
+    return {key: round(float(value), 4) for key, value in metrics.items()}, rendered
 
 
 def _plain(stats: dict) -> dict:
