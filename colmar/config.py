@@ -43,10 +43,7 @@ def _type_name(kind) -> str:
 
 
 def _key_error(where: str, problem: str) -> ConfigError:
-    """An error about the key at `where`; load_config reads `.key` to name the file or override that set it."""
-    error = ConfigError(f"{where}: {problem}")
-    error.key = where
-    return error
+    return ConfigError(f"{where}: {problem}", key=where)
 
 
 def _coerce(value, kind, where: str):
@@ -186,7 +183,7 @@ def load_config(cls: type[T], path: str | Path | None = None, overrides: typing.
     try:
         return from_dict(cls, tree)
     except ConfigError as error:
-        raise ConfigError(f"{_blame(getattr(error, 'key', ''), override_of, source)}: {error}") from None
+        raise ConfigError(f"{_blame(error.key, override_of, source)}: {error}", key=error.key) from None
 
 
 def _blame(key: str, override_of: dict[str, str], source: str) -> str:

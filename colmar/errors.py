@@ -10,4 +10,9 @@ class SceneError(ColmarError):
 
 
 class ConfigError(ColmarError):
-    """A config file or override has an unknown key, a wrong type or a bad value."""
+    """A config file or override has an unknown key, a wrong type or a bad value; `key` is the key
+    path at fault where one is (load_config then names the file or override that set it)."""
+
+    def __init__(self, message: str, key: str = ""):
+        super().__init__(message)
+        self.key = key
