@@ -34,6 +34,7 @@ capable); tests and `colmar bench splat` compare against it.
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from typing import Optional
 
@@ -370,9 +371,10 @@ def rasterization(means: Tensor, quats: Tensor, scales: Tensor, opacities: Tenso
         if not means.is_cuda:
             raise ValueError("backend 'gsplat' needs CUDA tensors (gsplat has no CPU rasterizer); "
                              "use backend 'cpu' or 'auto'")
-        from colmar.splat.toolkit import use_wheel_toolkit
+        if "gsplat.cuda._backend" not in sys.modules:  # once its kernels are loaded, the toolkit is moot
+            from colmar.splat.toolkit import use_wheel_toolkit
 
-        use_wheel_toolkit()  # before gsplat's kernels load (at its first CUDA call)
+            use_wheel_toolkit()  # before gsplat's kernels load (at its first CUDA call)
         import gsplat
 
         return gsplat.rasterization(means, quats, scales, opacities, colors, viewmats, Ks, width, height,
