@@ -198,7 +198,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "so neither the scene mesh nor Open3D is needed here (but for --score-tsdf-mesh).\n"
                     "PSNR is given over all pixels and over the pixels some episode view saw (psnr_observed);\n"
                     "unseen_error_pct is the share of the squared colour error on surfaces no episode view saw:\n"
-                    "what the team missed, which no fit can paint (metrics.json 'error_shares' has the split).\n\n"
+                    "what the team missed, which no fit can paint (metrics.json 'error_shares' has the split).\n"
+                    "train_psnr is the fit's PSNR on 32 of the episode views it was fitted to, nearest_view_m the\n"
+                    "mean distance from a test camera to the closest episode camera: a high train_psnr beside a low\n"
+                    "held-out PSNR, with far test views, means views from few positions (little parallax), not a\n"
+                    "failed fit.\n\n"
                     "  colmar rollout --method frontier --scene ../shared/scenes/living-room.ply --up-axis y \\\n"
                     "      --save-episode /tmp/ep end_without_frontier=false   # all T steps: ~200 views\n"
                     "  colmar reconstruct /tmp/ep --out /tmp/rec               # ~6 min on 2 CPU cores\n"
@@ -436,7 +440,7 @@ def _reconstruct(args) -> int:
             print(f"{key:>16}  {value}")
         print(f"results in {args.out}: gaussians.ply (standard 3DGS layout), test_views.png (ground truth | "
               f"render), test_errors.png (error: red to yellow; blue: surfaces no episode view saw), metrics.json "
-              f"(with psnr_per_test_view and error_shares)")
+              f"(with psnr_per_test_view, nearest_view_m_per_test_view and error_shares)")
     return 0
 
 

@@ -24,7 +24,7 @@ from services.jobs import JobSpec
 
 # the 3DGS metrics of a job, with the digits its table shows
 PHOTOMETRIC = {"psnr": 2, "psnr_observed": 2, "ssim": 3, "lpips": 3, "depth_l1_cm": 1, "unseen_error_pct": 1,
-               "tsdf_mesh_psnr": 2}
+               "tsdf_mesh_psnr": 2, "train_psnr": 2, "nearest_view_m": 2}
 
 
 def photometric_line(metrics: dict, keys=tuple(PHOTOMETRIC)) -> str:
@@ -59,7 +59,8 @@ def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
     from colmar.eval.protocol import markdown_table
 
     header = ["method", "PSNR (dB) ↑", "PSNR observed (dB) ↑", "SSIM ↑", "LPIPS ↓", "depth L1 (cm) ↓",
-              "error on unseen surfaces (%)", "the team's TSDF mesh: PSNR (dB)", "Gaussians"]
+              "error on unseen surfaces (%)", "the team's TSDF mesh: PSNR (dB)",
+              "PSNR on the episode's own views (dB)", "test view to nearest episode camera (m)", "Gaussians"]
     rows = [[method_label(method), *(f"{metrics[key]:.{digits}f}" for key, digits in PHOTOMETRIC.items()),
              str(metrics["gaussians"])] for method, metrics in reconstructions.items()]
     test_views = next(iter(reconstructions.values()))["test_views"]

@@ -126,6 +126,11 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
     assert result["unseen_error_pct"] == pytest.approx(100 * metrics["error_shares"]["squared_error"]["unseen_surface"],
                                                        abs=0.05)
     assert len(per_view) == result["test_views"] == 32 and abs(np.mean(per_view) - result["psnr"]) < 0.01
+    # The fit renders its own (training) views better than held-out ones; the gap and the test views'
+    # distance to the episode's cameras say how far the views pin the scene down.
+    assert result["train_psnr"] > result["psnr"] + 1
+    nearest = metrics["nearest_view_m_per_test_view"]
+    assert len(nearest) == 32 and min(nearest) > 0 and abs(np.mean(nearest) - result["nearest_view_m"]) < 1e-3
     # A time limit ends the fit early; "iterations" then counts the steps that ran. Without --json: a table.
     assert main(["reconstruct", str(episode), "--out", str(tmp_path / "timed"), "--iterations", "100000",
                  "--max-seconds", "2", "--backend", "cpu"]) == 0
@@ -133,6 +138,18 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
     table = dict(line.split(maxsplit=1) for line in lines[:-1])
     assert 0 < int(table["iterations"]) < 100000
     assert lines[-1].startswith(f"results in {tmp_path / 'timed'}: gaussians.ply")
+
+
+def test_nearest_episode_camera_is_the_distance_between_camera_centres():
+    from colmar.geometry import PinholeCamera, Pose, extrinsic_matrix
+    from colmar.splat.reconstruct import nearest_episode_camera_m
+
+    def views(*poses):  # orientation must not matter: only where each camera is
+        return [(None, None, extrinsic_matrix(Pose(*pose)), PinholeCamera()) for pose in poses]
+
+    episode = views((0, 0, 1, 0.0), (2, 0, 1, 1.5, -0.3))
+    test = views((0.3, 0, 1, 2.0), (2, 0.4, 1.3, -1.0, 0.2), (0, 0, 1, 3.0))
+    assert nearest_episode_camera_m(test, episode) == pytest.approx([0.3, 0.5, 0.0], abs=1e-9)
 
 
 def test_reconstruct_rejects_a_folder_that_is_not_an_episode(tmp_path, capsys):

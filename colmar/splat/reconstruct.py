@@ -22,7 +22,7 @@ import numpy as np
 
 from colmar import jsonout
 from colmar.errors import ColmarError, ConfigError
-from colmar.geometry import PinholeCamera
+from colmar.geometry import PinholeCamera, camera_center
 
 COMPARISON_COLUMNS = 4  # (ground truth | render) pairs a row; test_errors.png has twice as many tiles
 EPISODE_META_KEYS = ("camera", "scene", "env_config", "metrics")
@@ -215,6 +215,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     test_rgb = np.stack([view[0] for view in test])
     classes = pixel_classes(np.stack([view[1] for view in test]), masks)
     shares = error_shares(rendered, test_rgb, classes)
+    train_psnr = episode_view_psnr(params, views, len(test), backend, config.eps2d)
+    nearest = nearest_episode_camera_m(test, views)
     save_ply(params, out / "gaussians.ply")
     _save_grid(out / "test_views.png", _comparison_tiles([rendered], test), COMPARISON_COLUMNS)
     if mesh_metrics is not None:
@@ -223,6 +225,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
                2 * COMPARISON_COLUMNS)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},
               "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
+              "train_psnr": round(train_psnr, 4), "nearest_view_m": round(float(nearest.mean()), 3),
               "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
               "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
               "scene": meta["metrics"].get("scene"), "seconds": round(time.perf_counter() - started, 1)}
@@ -230,10 +233,31 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
         result["tsdf_mesh_psnr"] = mesh_metrics["psnr"]
     per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
     (out / "metrics.json").write_text(jsonout.dumps(
-        {**result, "psnr_per_test_view": per_view, "error_shares": shares, "fit": _plain(stats),
+        {**result, "psnr_per_test_view": per_view,
+         "nearest_view_m_per_test_view": [round(float(value), 3) for value in nearest], "error_shares": shares, "fit": _plain(stats),
          "fit_config": stats["config"], **({"tsdf_mesh": mesh_metrics} if mesh_metrics is not None else {})},
         indent=2) + "\n")
     return result
+
+
+def episode_view_psnr(params, views: list, count: int, backend: str, eps2d: float) -> float:
+    """PSNR of the fit at `count` evenly spaced episode views: the views it was fitted to. Beside the
+    held-out PSNR it says whether the fit failed (both low) or the views do not pin the scene down
+    (this high, held-out low: few camera positions, little parallax)."""
+    from colmar.splat.fit import render_gaussians
+    from colmar.splat.metrics import psnr
+
+    picked = [views[index] for index in np.linspace(0, len(views) - 1, min(count, len(views))).round().astype(int)]
+    rgb, _, _ = render_gaussians(params, np.stack([view[2] for view in picked]), picked[0][3], backend=backend,
+                                 eps2d=eps2d)
+    return psnr(rgb, np.stack([view[0] for view in picked]))
+
+
+def nearest_episode_camera_m(test: list, views: list) -> np.ndarray:
+    """(test views,) distance in metres from each test camera to the nearest episode camera."""
+    episode_centers = np.stack([camera_center(view[2]) for view in views])
+    test_centers = np.stack([camera_center(view[2]) for view in test])
+    return np.linalg.norm(test_centers[:, None] - episode_centers[None], axis=2).min(axis=1)
 
 
 def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -> tuple[dict, np.ndarray]:
