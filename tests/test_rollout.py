@@ -167,10 +167,13 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
     with np.load(test) as arrays:
         one_view = {key: arrays[key][:1] for key in arrays.files}
     np.savez(tmp_path / "one_view.npz", **one_view)
+    np.savez(tmp_path / "rgb_only.npz", rgb=one_view["rgb"])
     for name, broken, message in [
             ("views.npz", good["views.npz"][:500], f"{views}: unreadable (corrupt, truncated or not an .npz "
                                                    f"archive: BadZipFile)"),
             ("views.npz", b"some text", f"{views}: unreadable (corrupt, truncated or not an .npz archive: ValueError)"),
+            ("views.npz", (tmp_path / "rgb_only.npz").read_bytes(),
+             f"{views}: no array depth, extrinsics; it needs the arrays rgb, depth, extrinsics"),
             ("test_views.npz", good["test_views.npz"][:500], f"{test}: unreadable (corrupt, truncated"),
             ("test_views.npz", (tmp_path / "one_view.npz").read_bytes(), f"{test}: 1 test views, expected 32"),
             ("episode.json", b"{not json", f"{meta}: unreadable episode metadata (JSONDecodeError"),
@@ -187,16 +190,40 @@ def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):
         assert "--backend gsplat needs a CUDA GPU" in capsys.readouterr().err
     for override, message in [("init_voxl=0.05", "init_voxl: unknown key; did you mean 'init_voxel'?"),
                               ("densify=maybe", "densify: expected true or false, got 'maybe'"),
-                              ("iterations=5", "override 'iterations=5': set iterations with --iterations")]:
+                              ("iterations=5", "override 'iterations=5': set iterations with --iterations"),
+                              ("sh_degree=5", "override sh_degree=5: sh_degree: 5 is above the maximum 3"),
+                              ("batch_size=0", "override batch_size=0: batch_size: 0 is below the minimum 1")]:
         assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), override]) == 2
         err = capsys.readouterr().err
         assert message in err, err
         assert not (tmp_path / "out").exists()
+    # LPIPS weights are loaded before the fit, so that their absence costs no fit
+    from colmar.splat import metrics as splat_metrics
+
+    splat_metrics.lpips_model.cache_clear()
+    try:
+        os.environ[splat_metrics.LPIPS_WEIGHTS_ENV] = str(tmp_path / "missing.ckpt")
+        assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out")]) == 2
+        assert f"{tmp_path / 'missing.ckpt'}: unreadable LPIPS AlexNet weights (FileNotFoundError" in \
+            capsys.readouterr().err
+        assert not (tmp_path / "out").exists()
+    finally:
+        del os.environ[splat_metrics.LPIPS_WEIGHTS_ENV]
+        splat_metrics.lpips_model.cache_clear()
+    # a diverging fit says so (before: NaN renders, then a traceback from the .ply writer)
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "diverged"), "--iterations", "20",
+                 "lr_scales=1000", "lr_means=1000"]) == 2
+    assert "the 3DGS fit diverged at step " in capsys.readouterr().err
     for flags, message in [(["--iterations", "0"], "--iterations 0: a fit needs at least 1 step"),
                            (["--max-seconds", "-1"], "--max-seconds -1.0: must be above 0")]:
         assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out"), *flags]) == 2
         assert message in capsys.readouterr().err
         assert not (tmp_path / "out").exists()
+    with np.load(views) as arrays:  # an episode that saw nothing
+        np.savez(views, **{key: np.zeros_like(arrays[key]) if key == "depth" else arrays[key] for key in arrays.files})
+    np.savez(episode / "tsdf_points.npz", points=np.zeros((0, 3)), colors=np.zeros((0, 3)))
+    assert main(["reconstruct", str(episode), "--out", str(tmp_path / "out")]) == 2
+    assert f"{episode}: the episode saw no surface" in capsys.readouterr().err
 
 
 def test_a_saved_episode_needs_no_scene_mesh_to_be_reconstructed(tmp_path, capsys):

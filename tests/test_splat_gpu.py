@@ -29,6 +29,10 @@ def test_gsplat_renders_what_the_cpu_rasterizer_renders():
         gpu, gpu_alpha, info = rasterization(*moved, W, H, render_mode="RGB+ED", backend="gsplat")
     assert (gpu[..., :3].cpu() - cpu[..., :3]).abs().max() < 2e-3
     assert (gpu_alpha.cpu() - cpu_alpha).abs().max() < 2e-3
+    # expected depth (D / alpha) where the pixel is mostly covered; relative, as depths are metres
+    covered = cpu_alpha[..., 0] > 0.5
+    depth_error = (gpu[..., 3].cpu() - cpu[..., 3]).abs() / cpu[..., 3].abs().clamp_min(1e-3)
+    assert covered.any() and depth_error[covered].max() < 1e-2
     assert "means2d" in info and info["width"] == W
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from colmar.errors import ColmarError
 from colmar.geometry import PinholeCamera, extrinsic_matrices
 from colmar.splat import metrics as M
 from colmar.splat import testviews
@@ -31,7 +32,9 @@ def _random_params(n=50, k=15, seed=0):
 def test_ply_round_trip_is_exact(tmp_path, k):
     params = _random_params(k=k)
     path = save_ply(params, tmp_path / "splat.ply")
-    loaded = load_ply(path)
+    # always the reference layout's degree 3 (the reference code and SIBR read exactly 45 f_rest)
+    assert path.read_bytes().count(b"property float f_rest_") == 45
+    loaded = load_ply(path)  # without the zero padding
     for key, value in params.items():
         np.testing.assert_array_equal(loaded[key], value.numpy())
     as_tensors = load_ply(path, as_tensors=True)
@@ -184,7 +187,11 @@ def test_lpips_weights_loader_is_restricted(tmp_path):
 
     path = tmp_path / "evil.ckpt"
     path.write_bytes(pickle.dumps({"AlexNet_0": Evil()}))
-    with pytest.raises(pickle.UnpicklingError):
+    with pytest.raises(ColmarError, match=r"evil.ckpt: unreadable LPIPS AlexNet weights \(UnpicklingError: global "
+                                          r"builtins.print is not allowed"):
+        M.load_lpips_alex_arrays(path)
+    path.write_bytes(b"\x80\x04garbage")  # a truncated or foreign file: one line naming it
+    with pytest.raises(ColmarError, match="evil.ckpt: unreadable LPIPS AlexNet weights"):
         M.load_lpips_alex_arrays(path)
 
 
@@ -221,12 +228,12 @@ def _lpips_package(monkeypatch):
 
 
 def test_lpips_linear_layers_equal_the_official_ones(monkeypatch):
+    import torchmetrics  # before the torchvision stand-in, which torchmetrics' import would probe
+
     lpips_pkg = _lpips_package(monkeypatch)
     arrays = M.load_lpips_alex_arrays()
     official = torch.load(Path(lpips_pkg.__file__).parent / "weights" / "v0.1" / "alex.pth", weights_only=True,
                           map_location="cpu")
-    import torchmetrics
-
     tm_path = Path(torchmetrics.__file__).parent / "functional" / "image" / "lpips_models" / "alex.pth"
     torchmetrics_lins = torch.load(tm_path, weights_only=True, map_location="cpu")
     for k in range(5):

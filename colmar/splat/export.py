@@ -4,7 +4,9 @@ Binary little endian, one `vertex` element of float32 properties in this order:
 x y z nx ny nz f_dc_0..2 f_rest_0..(3K-1) opacity scale_0..2 rot_0..3, with raw
 (pre-activation) values: opacity logit, log-scales, quaternion wxyz unnormalised. The
 f_rest block is channel-major: shN (N, K, 3) is stored as (N, 3, K) flattened, so
-f_rest_0..K-1 are the red coefficients. Normals are zeros. Written and read with numpy
+f_rest_0..K-1 are the red coefficients. The file always holds degree 3 (K = 15, 45 f_rest): the
+reference code and viewers built on it (SIBR) read exactly that many, so lower degrees are written
+zero-padded, and reading drops the high bands that are zero for every Gaussian. Normals are zeros. Written and read with numpy
 structured arrays; Open3D and trimesh open the file as a point cloud. The fit's eps2d
 (`SplatFitConfig.eps2d`, 0.01 px^2) is not stored: viewers add their own (often 0.3 px^2),
 which renders the Gaussians slightly softer than they were fitted.
@@ -18,6 +20,7 @@ import numpy as np
 import torch
 
 _HEADER_END = b"end_header\n"
+FILE_SH_COEFFICIENTS = 15  # degree 3, less the DC term
 
 
 def _property_names(num_rest: int) -> list[str]:
@@ -45,7 +48,11 @@ def params_to_arrays(params) -> dict[str, np.ndarray]:
 def save_ply(params, path) -> Path:
     """Write `params` (ParameterDict or dict of tensors/arrays) as a 3DGS .ply; returns the path."""
     arrays = params_to_arrays(params)
-    n, k = len(arrays["means"]), arrays["shN"].shape[1]
+    n, k = len(arrays["means"]), FILE_SH_COEFFICIENTS
+    if arrays["shN"].shape[1] > k:
+        raise ValueError(f"{path}: the 3DGS layout holds SH degree 3 at most, got {arrays['shN'].shape[1]} "
+                         f"higher coefficients")
+    arrays["shN"] = np.pad(arrays["shN"], ((0, 0), (0, k - arrays["shN"].shape[1]), (0, 0)))
     names = _property_names(3 * k)
     columns = np.concatenate([
         arrays["means"],
@@ -57,7 +64,7 @@ def save_ply(params, path) -> Path:
         arrays["quats"],
     ], axis=1).astype("<f4")
     if not np.isfinite(columns).all():
-        raise ValueError("refusing to write non-finite Gaussian parameters")
+        raise ValueError(f"{path}: refusing to write non-finite Gaussian parameters")
     records = np.empty(n, dtype=[(name, "<f4") for name in names])
     for index, name in enumerate(names):
         records[name] = columns[:, index]
@@ -119,9 +126,10 @@ def load_ply(path, as_tensors: bool = False, device="cpu"):
             else np.zeros((count, 0), np.float32)
 
     num_rest = sum(1 for name in names if name.startswith("f_rest_"))
-    if num_rest % 3:
-        raise ValueError(f"{path}: {num_rest} f_rest properties is not a multiple of 3")
     k = num_rest // 3
+    degree = round(np.sqrt(k + 1)) - 1
+    if num_rest % 3 or (degree + 1) ** 2 - 1 != k:
+        raise ValueError(f"{path}: {num_rest} f_rest properties is not 3 x ((degree + 1)^2 - 1)")
     arrays = {
         "means": stack(["x", "y", "z"]),
         "scales": stack(["scale_0", "scale_1", "scale_2"]),
@@ -130,6 +138,9 @@ def load_ply(path, as_tensors: bool = False, device="cpu"):
         "sh0": stack(["f_dc_0", "f_dc_1", "f_dc_2"]).reshape(count, 1, 3),
         "shN": stack([f"f_rest_{i}" for i in range(num_rest)]).reshape(count, 3, k).transpose(0, 2, 1).copy(),
     }
+    while degree > 0 and not arrays["shN"][:, degree ** 2 - 1:].any():  # zero-padded bands
+        degree -= 1
+    arrays["shN"] = arrays["shN"][:, :(degree + 1) ** 2 - 1].copy()
     if not as_tensors:
         return arrays
     return torch.nn.ParameterDict({key: torch.nn.Parameter(torch.as_tensor(value, device=device))

@@ -28,6 +28,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from colmar.config import option
+from colmar.errors import ColmarError
 from colmar.geometry import PinholeCamera, camera_center
 from colmar.splat import metrics as splat_metrics
 from colmar.splat.model import activated, init_params, params_sh_degree, points_from_views
@@ -35,61 +37,65 @@ from colmar.splat.model import activated, init_params, params_sh_degree, points_
 
 @dataclass(frozen=True)
 class SplatFitConfig:
-    iterations: int = 3000
-    # stop early after this many seconds of fitting (None: run all `iterations`); the
-    # schedules stay those of `iterations`
-    max_seconds: float | None = None
-    # torch intra-op threads of a CPU fit (None: torch's setting). On the shared 2-core machine
-    # two threads take 78 ms a step with the other core idle but 414 ms with another job on it
-    # (they wait on each other); one thread takes 98 / 105 ms
-    threads: int | None = 1
-    batch_size: int = 1
-    ssim_lambda: float = 0.2
+    """The fit's settings (`colmar reconstruct EP --out OUT key=value` sets any of them, checked
+    against these bounds); None derives a value from `iterations` or the scene (see `resolved`)."""
+
+    iterations: int = option(3000, "optimisation steps", low=1)
+    max_seconds: float | None = option(None, "stop early after this many seconds of fitting; the schedules "
+                                             "stay those of `iterations` (None: run all)", low=0.0)
+    # On the shared 2-core machine two threads take 78 ms a step with the other core idle but 414 ms
+    # with another job on it (they wait on each other); one thread takes 98 / 105 ms.
+    threads: int | None = option(1, "torch intra-op threads of a CPU fit (None: torch's setting)", low=1)
+    batch_size: int = option(1, "views per step", low=1)
+    ssim_lambda: float = option(0.2, "weight of (1 - SSIM) against L1 in the colour loss", low=0.0, high=1.0)
     # depth supervision keeps the Gaussians on the surfaces, which is what held-out views
     # need (0.2 -> 1.0: +0.3 dB on held-out views)
-    depth_weight: float = 1.0
-    max_gaussians: int = 40_000
-    init_voxel: float = 0.1
-    init_max: int = 25_000
-    init_opacity: float = 0.5
+    depth_weight: float = option(1.0, "weight of the expected depth's L1 (m) on valid GT pixels", low=0.0)
+    max_gaussians: int = option(40_000, "hard cap on the Gaussian count", low=1)
+    init_voxel: float = option(0.1, "voxel (m) the initial cloud is downsampled to (0: none)", low=0.0)
+    init_max: int = option(25_000, "at most this many initial Gaussians (seeded subsample)", low=1)
+    init_opacity: float = option(0.5, "initial opacity", low=0.001, high=0.999)
     # diffuse (vertex-coloured) scenes: view-dependent bands only fit noise, and cost time
-    sh_degree: int = 0
-    sh_degree_interval: int | None = None  # None: iterations // 10
+    sh_degree: int = option(0, "spherical-harmonics degree of the colours", low=0, high=3)
+    sh_degree_interval: int | None = option(None, "raise the SH degree every this many steps "
+                                                  "(None: iterations // 10)", low=1)
     # gsplat's 0.3 px^2 blurs every Gaussian to >= 0.55 px, too soft for 128x96 views
     # (one ray per pixel: 0.3 -> 0.01 +1.7 dB held-out; box-filtered views: 0.1 / 0.3 cost 0.5 / 1.7 dB)
-    eps2d: float = 0.01
-    seed: int = 0
-    # learning rates; means is multiplied by scene_scale. gsplat simple_trainer's rates are
-    # for 30k steps; in 3k, scales, opacities and colours must move faster (+0.7 dB)
-    lr_means: float = 4e-4
-    lr_means_final_factor: float = 0.01
-    lr_scales: float = 2e-2
-    lr_quats: float = 1e-3
-    lr_opacities: float = 1e-1
-    lr_sh0: float = 1.25e-2
-    lr_shN: float = 1.25e-2 / 20
-    scene_scale: float | None = None  # None: from the cameras and the initial cloud
-    # densification (gsplat DefaultStrategy); None = derived from `iterations`
-    densify: bool = True
-    refine_start_iter: int | None = None  # iterations // 10
+    eps2d: float = option(0.01, "px^2 added to every projected covariance (gsplat's eps2d)", low=0.0)
+    seed: int = option(0, "seed of the initial subsample and rotations and the view order", low=0)
+    # Learning rates. gsplat simple_trainer's rates are for 30k steps; in 3k, scales, opacities
+    # and colours must move faster (+0.7 dB).
+    lr_means: float = option(4e-4, "Adam rate of the means, times the scene scale", low=0.0)
+    lr_means_final_factor: float = option(0.01, "the means' rate decays exponentially to this fraction",
+                                          low=0.0, high=1.0)
+    lr_scales: float = option(2e-2, "Adam rate of the log-scales", low=0.0)
+    lr_quats: float = option(1e-3, "Adam rate of the rotations", low=0.0)
+    lr_opacities: float = option(1e-1, "Adam rate of the opacity logits", low=0.0)
+    lr_sh0: float = option(1.25e-2, "Adam rate of the degree-0 colours", low=0.0)
+    lr_shN: float = option(1.25e-2 / 20, "Adam rate of the higher SH bands", low=0.0)
+    scene_scale: float | None = option(None, "scene scale (m; None: from the cameras and the initial cloud)",
+                                       low=1e-6)
+    densify: bool = option(True, "grow and prune with gsplat's DefaultStrategy")
+    refine_start_iter: int | None = option(None, "first refinement step (None: iterations // 10)", low=0)
     # iterations // 4 (gsplat: 2/3), but after the first refinement: the budget is reached by
     # then, and each later refinement (grow, then cut back to the budget) cost held-out PSNR
     # that the steps after it did not win back (3k steps: stop at 2000 / 1000 / 750 -> 20.5 /
     # 21.1 / 21.3 dB); 300 steps with one refinement instead of none: +0.5 dB
-    refine_stop_iter: int | None = None
-    refine_every: int = 100
-    # iterations // 3. gsplat 1.5.3 never resets opacities (its test `step % reset_every == 0 & step > 0`
-    # is always false), so in effect this only starts the pruning of too-big Gaussians.
-    reset_every: int | None = None
+    refine_stop_iter: int | None = option(None, "no refinement after this step (None: derived)", low=0)
+    refine_every: int = option(100, "steps between refinements", low=1)
+    # gsplat 1.5.3 never resets opacities (its test `step % reset_every == 0 & step > 0` is always
+    # false), so in effect this only starts the pruning of too-big Gaussians.
+    reset_every: int | None = option(None, "gsplat's reset_every (None: iterations // 3)", low=1)
     # None: gsplat's 0.0002 at ~1000 px, scaled by (1000 / max(W, H)) ** 0.4: image-plane
     # gradients of a fixed scene grow at low resolution (measured on the box room: median
     # 5.9e-4 / 7.9e-4 / 9.7e-4 at 128 / 64 / 32 px wide).
-    grow_grad2d: float | None = None
-    prune_opa: float = 0.005
+    grow_grad2d: float | None = option(None, "image-plane gradient that grows a Gaussian (None: by resolution)",
+                                       low=0.0)
+    prune_opa: float = option(0.005, "prune Gaussians below this opacity", low=0.0, high=1.0)
     # Gaussian budget: at most max_gaussians and at most (training pixels) / pixels_per_gaussian
     # (never below the initial count); above it the lowest-opacity Gaussians are removed.
-    pixels_per_gaussian: float = 2.0
-    log_every: int = 50
+    pixels_per_gaussian: float = option(2.0, "training pixels per Gaussian of the budget", low=1e-3)
+    log_every: int = option(50, "steps between progress reports", low=1)
 
     def resolved(self) -> dict:
         values = asdict(self)
@@ -347,6 +353,13 @@ def _fit_gaussians(views, init_points, init_colors, config: SplatFitConfig, back
             record = {"step": step, "loss": float(loss.detach()), "l1": float(l1.detach()),
                       "ssim": float(ssim_value.detach()), "depth_l1": float(depth_l1.detach()),
                       "gaussians": len(params["means"]), "sh_degree": sh_degree}
+            # checked when logged: a GPU fit syncs only then. Parameters too: Gaussians blown up
+            # to inf are culled, and the loss of the black image they leave stays finite.
+            broken = [name for name, value in params.items() if not bool(torch.isfinite(value).all())]
+            if broken or not math.isfinite(record["loss"]):
+                raise ColmarError(f"the 3DGS fit diverged at step {step} (loss {record['loss']:.4g}"
+                                  f"{', non-finite ' + ', '.join(broken) if broken else ''}); lower its "
+                                  f"learning rates (lr_means, lr_scales, ...) or depth_weight")
             stats["losses"].append(record)
             if progress is not None:
                 progress(step, record)

@@ -89,9 +89,10 @@ def episode_test_views(folder: Path, meta: dict, camera: PinholeCamera) -> list:
 def _load_arrays(path: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
     try:
         with np.load(path) as arrays:
+            missing = [key for key in keys if key not in arrays.files]
+            if missing:
+                raise ColmarError(f"{path}: no array {', '.join(missing)}; it needs the arrays {', '.join(keys)}")
             return [arrays[key] for key in keys]
-    except KeyError as error:
-        raise ColmarError(f"{path}: no array {error}; it needs the arrays {', '.join(keys)}") from error
     except (OSError, ValueError, zipfile.BadZipFile) as error:
         # numpy's own text for a foreign file advises allow_pickle (an unsafe load): not passed on.
         raise ColmarError(f"{path}: unreadable (corrupt, truncated or not an .npz archive: {type(error).__name__}); "
@@ -195,14 +196,19 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     also scores the episode's fused TSDF mesh on the same test views (`tsdf_mesh_metrics`)."""
     from colmar.splat.export import save_ply
     from colmar.splat.fit import evaluate_views, fit_gaussians
-    from colmar.splat.metrics import error_shares, pixel_classes, psnr_per_image
+    from colmar.splat.metrics import error_shares, lpips_model, pixel_classes, psnr_per_image
     from colmar.splat.testviews import observed_masks
 
     started = time.perf_counter()
     config = fit_config(iterations, max_seconds, overrides)
     meta, views, points, colors = load_episode(episode)
-    # The test views before the fit: a broken file or a moved mesh stops the command before minutes of fitting.
+    if not len(points) and not any((view[1] > 0).any() for view in views):
+        raise ColmarError(f"{episode}: the episode saw no surface (its TSDF cloud is empty and no view has a "
+                          f"valid depth): nothing to fit")
+    # What scoring needs, before the fit: a broken file, a moved mesh or missing LPIPS weights
+    # stop the command before minutes of fitting.
     test = episode_test_views(Path(episode), meta, views[0][3])
+    lpips_model()
     masks = observed_masks(test, views)
     mesh_metrics, mesh_rgb = (tsdf_mesh_metrics(Path(episode), meta, test, masks) if score_tsdf_mesh
                               else (None, None))
@@ -211,13 +217,13 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     out.mkdir(parents=True, exist_ok=True)
     params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
                                   config, backend=backend, progress=progress)
+    save_ply(params, out / "gaussians.ply")  # first: whatever happens next, the fit is kept
     metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
     test_rgb = np.stack([view[0] for view in test])
     classes = pixel_classes(np.stack([view[1] for view in test]), masks)
     shares = error_shares(rendered, test_rgb, classes)
     train_psnr = episode_view_psnr(params, views, len(test), backend, config.eps2d)
     nearest = nearest_episode_camera_m(test, views)
-    save_ply(params, out / "gaussians.ply")
     _save_grid(out / "test_views.png", _comparison_tiles([rendered], test), COMPARISON_COLUMNS)
     if mesh_metrics is not None:
         _save_grid(out / "test_views_tsdf_mesh.png", _comparison_tiles([mesh_rgb, rendered], test), 3)
