@@ -371,11 +371,9 @@ def _plot(args) -> int:
 
 
 def _rollout(args) -> int:
-    from rich.console import Console
-    from rich.progress import Progress
-
     from colmar.config import load_config, reject_flag_overrides
     from colmar.env import EnvConfig
+    from colmar.progress import progress_bar
     from colmar.rollout import run_episode
     from colmar.scenes.spec import parse_scene_spec
 
@@ -385,7 +383,7 @@ def _rollout(args) -> int:
     overrides = [*args.overrides, f"num_agents={args.agents}", f"budget={args.budget}"]
     config = load_config(EnvConfig, None, overrides)
     source = parse_scene_spec(args.scene, args.up_axis, args.scale)[0]
-    with Progress(transient=True, console=Console(stderr=True)) as progress:  # stdout: only the results
+    with progress_bar() as progress:
         task = progress.add_task(f"{args.method} on {source.name}", total=config.budget)
         row = run_episode(args.method, [source], config, args.seed, lambda: progress.advance(task),
                           save_episode=args.save_episode, figures=args.figures)
@@ -421,13 +419,11 @@ def _bench_sensing(args) -> int:
 
 
 def _reconstruct(args) -> int:
-    from rich.console import Console
-    from rich.progress import Progress
-
+    from colmar.progress import progress_bar
     from colmar.splat.reconstruct import reconstruct_episode
 
     _check_output_folder(args.out, "--out")
-    with Progress(transient=True, console=Console(stderr=True)) as progress:  # stdout: only the results
+    with progress_bar() as progress:
         task = progress.add_task("fitting 3DGS", total=args.iterations)
         result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,
                                      lambda step, stats: progress.update(task, completed=step),

@@ -187,13 +187,16 @@ def load_config(cls: type[T], path: str | Path | None = None, overrides: typing.
 
 
 def _blame(key: str, override_of: dict[str, str], source: str) -> str:
-    """The override that set `key` or a section above it, else the file (or "defaults")."""
-    parts = re.sub(r"\[\d+\]", "", key).split(".")
+    """The override that set `key`, a section above it or a key below it (`env.sensor.width=32`
+    where `env` is unknown), else the file (or "defaults")."""
+    key = re.sub(r"\[\d+\]", "", key)
+    parts = key.split(".")
     for depth in range(len(parts), 0, -1):
         owner = override_of.get(".".join(parts[:depth]))
         if owner is not None:
             return owner
-    return source
+    below = [owner for owned, owner in override_of.items() if owned.startswith(key + ".")]
+    return below[0] if below else source
 
 
 def save_config(config, path: str | Path) -> None:

@@ -72,11 +72,10 @@ def _draw_overview(path: Path, scene, rgb, depth, top_down, trajectory, tsdf_poi
 
 def simulation_overview(scene_spec: str, out: Path) -> dict:
     """Fly one camera through a scene, fuse every view, write overview.png and tsdf_mesh.ply."""
-    from rich.progress import Progress
-
     from colmar.geometry import PinholeCamera, extrinsic_matrices
     from colmar.mapping.occupancy import OccupancyGrid, frontier_mask, frontier_ratio, top_down
     from colmar.mapping.tsdf import TSDFConfig, TSDFMap
+    from colmar.progress import progress_bar
     from colmar.scenes.spec import parse_scene_spec
 
     scene = parse_scene_spec(scene_spec)[0].load()
@@ -85,7 +84,7 @@ def simulation_overview(scene_spec: str, out: Path) -> dict:
     poses = demo_trajectory(scene, waypoints=6, rng=np.random.default_rng(0))
     extrinsics = extrinsic_matrices(poses)
     first = None
-    with Progress(transient=True) as progress:
+    with progress_bar() as progress:
         task = progress.add_task(f"flying through {scene.name}", total=len(poses))
         for extrinsic in extrinsics:
             depth, rgb = scene.renderer.render(camera, extrinsic[None])

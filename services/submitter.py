@@ -55,12 +55,14 @@ class TrainingEvaluations:
 
     def wait(self, show_progress: bool = True) -> list[dict]:
         """Block until every job this trainer submitted has finished (a progress bar counts them)."""
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+
+        from colmar.progress import progress_bar
 
         if not self.submitted:
             return []
-        with Progress(TextColumn("evaluation jobs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      TextColumn("{task.fields[current]}"), disable=not show_progress) as progress:
+        with progress_bar(TextColumn("evaluation jobs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                          TextColumn("{task.fields[current]}"), show=show_progress, transient=False) as progress:
             task = progress.add_task("eval", total=len(self.submitted), current="")
 
             def update(entries: list[dict]) -> None:

@@ -78,6 +78,9 @@ def test_config_errors_name_the_file_or_the_override_that_set_the_key(tmp_path):
         load_config(ExperimentConfig, CI, ["env.num_agents=9"])
     with pytest.raises(ConfigError, match=r"^override ppo=\{lrr: 1\}: ppo\.lrr: unknown key"):
         load_config(ExperimentConfig, CI, ["ppo.lr=0.1", "ppo={lrr: 1}"])  # a section replaced by a later override
+    # an unknown section is blamed on the override that reached into it, not on the defaults
+    with pytest.raises(ConfigError, match=r"^override pop\.lr=0\.1: pop: unknown key; did you mean 'ppo'\?"):
+        load_config(ExperimentConfig, None, ["pop.lr=0.1"])
     bad.write_text("ppo:\n  lrr: 1\n")
     with pytest.raises(ConfigError, match=r"^.*bad\.yaml: ppo\.lrr: unknown key"):
         load_config(ExperimentConfig, bad, ["ppo.lr=0.1"])

@@ -422,12 +422,13 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
 
 
 def _execute(episodes: list[Episode], base: EnvConfig, workers: int, show_progress: bool) -> list:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
-        TimeRemainingColumn
+    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from colmar.progress import progress_bar
 
     total_steps = sum(e.budget for e in episodes)
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TimeRemainingColumn(), disable=not show_progress, transient=False) as progress:
+    with progress_bar(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      TimeRemainingColumn(), show=show_progress, transient=False) as progress:
         steps_task = progress.add_task(f"evaluate: {len(episodes)} episodes (agent-team steps)", total=total_steps)
         if workers == 0:
             results = []

@@ -186,7 +186,9 @@ class Trainer:
 
     # ------------------------------------------------------------ the loop
     def run(self, iterations: int | None = None, show_progress: bool = True) -> list[dict]:
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        from colmar.progress import progress_bar
 
         total = iterations or self.config.train.iterations
         if self.pool is None:
@@ -196,7 +198,7 @@ class Trainer:
         columns = [TextColumn("iteration {task.completed}/{task.total}"), BarColumn(),
                    TextColumn("{task.fields[status]}"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn()]
         try:
-            with Progress(*columns, disable=not show_progress) as progress:
+            with progress_bar(*columns, show=show_progress, transient=False) as progress:
                 task = progress.add_task("train", total=total, completed=self.iteration, status="collecting...")
                 while self.iteration < total:
                     metrics = self._iterate()
