@@ -69,6 +69,22 @@ def _seed(text: str) -> int:
     return value
 
 
+def _add_overwrite_flag(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--overwrite", action="store_true",
+                        help=f"replace {what}; without it such a folder is refused (a finished result is never "
+                             f"replaced by mistake)")
+
+
+def _name_command_parsers(parser: argparse.ArgumentParser) -> None:
+    """Each (sub)command's parser in its namespace as `command_parser`, so that an unknown argument
+    is answered with that command's usage, not the top level's."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for command in action.choices.values():
+                command.set_defaults(command_parser=command)
+                _name_command_parsers(command)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="colmar", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -140,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
                               "(input of `colmar reconstruct`)")
     rollout.add_argument("--figures", default=None, metavar="DIR",
                          help="write map_progress.png (team map at steps 10/100/200) and trajectories.png to DIR")
+    _add_overwrite_flag(rollout, "an episode saved in --save-episode DIR")
     rollout.add_argument("overrides", nargs="*", metavar="key.path=value")
     rollout.set_defaults(handler=_rollout)
 
@@ -158,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
                                "(or on the cluster at RAY_ADDRESS)")
     evaluate.add_argument("--no-figures", action="store_true", help="skip the coverage figures")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_overwrite_flag(evaluate, "an evaluation in --out (its figures included)")
     evaluate.add_argument("overrides", nargs="*", metavar="key.path=value")
     evaluate.set_defaults(handler=_evaluate)
 
@@ -224,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
                              help="stop the fit after S seconds whatever --iterations says (its JSON 'iterations' "
                                   "is then the steps run)")
     reconstruct.add_argument("--json", action="store_true", help="last line: the metrics as one JSON object")
+    _add_overwrite_flag(reconstruct, "a fit in --out")
     reconstruct.add_argument("overrides", nargs="*", metavar="key=value", help="fit settings, e.g. init_voxel=0.05")
     reconstruct.set_defaults(handler=_reconstruct)
 
@@ -287,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("overrides", nargs="*", metavar="key.path=value",
                       help="overrides of the training config (configs/local.yaml), e.g. train.iterations=50")
     demo.set_defaults(handler=_demo)
+    _name_command_parsers(parser)
     return parser
 
 
@@ -315,13 +335,17 @@ def _scenes_info(args) -> int:
     return 0
 
 
-def _check_output_folder(path, option: str) -> None:
-    """Before any work: `path` is a folder, or one can be made there (results are never lost to a bad --out)."""
+def _check_output_folder(path, option: str, holds: str = "", overwrite: bool = False) -> None:
+    """Before any work: `path` is a folder, or one can be made there, and holds no earlier result
+    (its file `holds`) unless `overwrite`: results are never lost to a bad or repeated --out."""
     if path is None:
         return
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ColmarError(f"{option} {path}: exists and is not a folder")
+    if holds and not overwrite and (path / holds).exists():
+        raise ColmarError(f"{option} {path}: already holds a result ({holds}); pass --overwrite to replace it, "
+                          f"or choose another folder")
     ancestor = path
     while not ancestor.exists():
         ancestor = ancestor.parent
@@ -377,7 +401,7 @@ def _rollout(args) -> int:
     from colmar.rollout import run_episode
     from colmar.scenes.spec import parse_scene_spec
 
-    _check_output_folder(args.save_episode, "--save-episode")
+    _check_output_folder(args.save_episode, "--save-episode", "episode.json", args.overwrite)
     _check_output_folder(args.figures, "--figures")
     reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
     overrides = [*args.overrides, f"num_agents={args.agents}", f"budget={args.budget}"]
@@ -399,14 +423,18 @@ def _rollout(args) -> int:
 def _evaluate(args) -> int:
     from colmar.config import load_config, reject_flag_overrides
     from colmar.env import EnvConfig
-    from colmar.eval import run_evaluation
+    from colmar.eval import run_evaluation, stale_outputs
 
-    _check_output_folder(args.out, "--out")
+    _check_output_folder(args.out, "--out", "results.jsonl", args.overwrite)
     reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
     config = load_config(EnvConfig, None, list(args.overrides))
+    earlier = {path: path.stat().st_mtime_ns for path in stale_outputs(args.out)}  # with --overwrite
     result = run_evaluation(args.methods, args.scenes, args.agents, args.budget, args.seeds, args.out,
                             workers=args.workers, config=config, show_progress=not args.quiet,
                             figures=not args.no_figures)
+    for path, written in earlier.items():  # after the run, so a failed one loses nothing
+        if path.is_file() and path.stat().st_mtime_ns == written:  # not rewritten: another method, N or T, or --no-figures
+            path.unlink()
     print(result["paths"]["tables.md"].read_text())
     print(f"wrote {args.out}: {', '.join(sorted(p.name for p in result['paths'].values()))}")
     return 0
@@ -422,7 +450,7 @@ def _reconstruct(args) -> int:
     from colmar.progress import progress_bar
     from colmar.splat.reconstruct import reconstruct_episode
 
-    _check_output_folder(args.out, "--out")
+    _check_output_folder(args.out, "--out", "metrics.json", args.overwrite)
     with progress_bar() as progress:
         task = progress.add_task("fitting 3DGS", total=args.iterations)
         result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,
@@ -479,7 +507,7 @@ def main(argv: list[str] | None = None) -> int:
         # argparse hands a key=value after the options to no positional once an earlier positional
         # (reconstruct's EPISODE) was taken; they are the command's overrides all the same.
         if extra and (not hasattr(args, "overrides") or any(text.startswith("-") or "=" not in text for text in extra)):
-            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+            getattr(args, "command_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
         if extra:
             args.overrides = [*args.overrides, *extra]
         return args.handler(args)

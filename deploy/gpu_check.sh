@@ -85,7 +85,7 @@ if [[ " $STAGES " == *" fit "* ]]; then
   if [ -z "${COLMAR_GPU_EPISODE:-}" ]; then
     echo "gpu_check: fit stage skipped: no episode (set COLMAR_GPU_EPISODE, or make the bundle)" >&2
     status=1
-  elif "$PY" -m colmar reconstruct "$COLMAR_GPU_EPISODE" --out "$RESULTS/reconstruct-gsplat" --backend gsplat --json \
+  elif "$PY" -m colmar reconstruct "$COLMAR_GPU_EPISODE" --out "$RESULTS/reconstruct-gsplat" --backend gsplat --json --overwrite \
       2> "$RESULTS/reconstruct-gsplat.err" | tail -1 > "$RESULTS/reconstruct-gsplat.json"; then
     cat "$RESULTS/reconstruct-gsplat.json"
     if [ -n "$CPU_PSNR" ]; then  # `not <`: a NaN PSNR fails too

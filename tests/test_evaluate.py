@@ -31,6 +31,23 @@ def first_run(tmp_path_factory):
     return out
 
 
+def test_an_earlier_evaluation_is_replaced_only_with_overwrite(first_run, tmp_path, capsys):
+    import shutil
+
+    out = tmp_path / "eval"
+    shutil.copytree(first_run, out)
+    before = (out / "results.jsonl").read_text()
+    other = ["evaluate", "--methods", "random", "--scenes", "procedural:3:rooms=1", "--agents", "1", "--budget", "4",
+             "--seeds", "1", "--quiet", "--out", str(out), *SMALL_OVERRIDES]
+    assert main(other) == 2
+    assert f"--out {out}: already holds a result (results.jsonl); pass --overwrite" in capsys.readouterr().err
+    assert (out / "results.jsonl").read_text() == before
+    assert main([*other, "--overwrite"]) == 0
+    assert len((out / "results.jsonl").read_text().splitlines()) == 1
+    # the earlier run's figures (N = 2, oracle) are gone: the folder shows one evaluation
+    assert sorted(path.name for path in (out / "figures").iterdir()) == ["coverage_N1_T4.png", "coverage_random.png"]
+
+
 def test_seeds_and_episode_plan():
     assert parse_seeds("3") == [0, 1, 2] and parse_seeds("4,9") == [4, 9]
     episodes = plan_episodes(["random", "greedy"], parse_scene_specs("procedural:1,procedural:2"), [1, 2], [10], [0, 1])

@@ -81,6 +81,10 @@ def test_unknown_method_is_a_one_line_error(capsys):
     with pytest.raises(SystemExit):  # argparse's usage error, exit 2
         main(["rollout", "--seed", "-1", "--budget", "2"])
     assert "argument --seed: a seed is >= 0, got -1" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # a mistyped flag is answered with the command's own usage
+        main(["rollout", "--budgt", "2"])
+    err = capsys.readouterr().err
+    assert err.startswith("usage: colmar rollout ") and "colmar rollout: error: unrecognized arguments: --budgt" in err
 
 
 @pytest.mark.shared
@@ -131,6 +135,16 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
     assert result["train_psnr"] > result["psnr"] + 1
     nearest = metrics["nearest_view_m_per_test_view"]
     assert len(nearest) == 32 and min(nearest) > 0 and abs(np.mean(nearest) - result["nearest_view_m"]) < 1e-3
+    # A finished fit is not replaced by mistake; --overwrite replaces it (and so does a re-saved episode)
+    assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "5"]) == 2
+    assert f"--out {out}: already holds a result (metrics.json); pass --overwrite" in capsys.readouterr().err
+    assert json.loads((out / "metrics.json").read_text())["iterations"] == 40
+    assert main(["rollout", "--method", "frontier", "--scene", "procedural:3:rooms=1", "--budget", "8",
+                 "--save-episode", str(episode)]) == 2
+    assert f"--save-episode {episode}: already holds a result (episode.json)" in capsys.readouterr().err
+    assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "5", "--overwrite"]) == 0
+    assert json.loads((out / "metrics.json").read_text())["iterations"] == 5
+    capsys.readouterr()
     # A time limit ends the fit early; "iterations" then counts the steps that ran. Without --json: a table.
     assert main(["reconstruct", str(episode), "--out", str(tmp_path / "timed"), "--iterations", "100000",
                  "--max-seconds", "2", "--backend", "cpu"]) == 0
@@ -155,6 +169,8 @@ def test_nearest_episode_camera_is_the_distance_between_camera_centres():
 def test_reconstruct_rejects_a_folder_that_is_not_an_episode(tmp_path, capsys):
     assert main(["reconstruct", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "not a saved episode" in capsys.readouterr().err
+    assert main(["reconstruct", str(tmp_path / "nothing"), "--out", str(tmp_path / "o")]) == 2
+    assert f"{tmp_path / 'nothing'}: no such folder" in capsys.readouterr().err
 
 
 def test_reconstruct_names_the_corrupt_file_of_an_episode(tmp_path, capsys):

@@ -156,6 +156,16 @@ def test_resume_continues_counters_and_metrics_without_gap_or_duplicate(tmp_path
     assert ids == {ckpt.load_checkpoint(ckpt.latest_checkpoint(run_dir))["wandb_run_id"]}
 
 
+def test_resuming_a_finished_run_says_there_is_nothing_to_train(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    Trainer(ci_config("train.iterations=2", "train.checkpoint_every=2"), run_dir).run(show_progress=False)
+    assert main(["train", "--resume", str(run_dir), "--workers", "0", "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert f"{run_dir}: already at iteration 2 of 2, nothing to train (`--iterations N` trains on to N)" in captured.err
+    assert "(iteration 2, 64 agent-steps)" in captured.out
+    assert [row["iteration"] for row in read_metrics(run_dir)] == [1, 2]
+
+
 def test_bad_checkpoints_give_clear_errors(tmp_path):
     good = ckpt.save_checkpoint(tmp_path, {"iteration": 1, "weights": {"w": torch.zeros(3)}}, keep=3)
     assert ckpt.load_checkpoint(good)["iteration"] == 1
@@ -173,6 +183,10 @@ def test_bad_checkpoints_give_clear_errors(tmp_path):
         ckpt.load_checkpoint(garbage)
     with pytest.raises(ckpt.CheckpointError, match="no checkpoints"):
         ckpt.latest_checkpoint(tmp_path / "empty-run")
+    # a run folder where its checkpoint was meant: pointed at the checkpoint it holds
+    with pytest.raises(ckpt.CheckpointError, match=f"{tmp_path}: a folder, not a checkpoint file; pass a .pt file, "
+                                                   f"e.g. its latest, {good}"):
+        ckpt.load_checkpoint(tmp_path)
 
 
 def test_checkpoints_keep_only_the_last_k(tmp_path):

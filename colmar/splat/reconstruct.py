@@ -31,6 +31,9 @@ EPISODE_META_KEYS = ("camera", "scene", "env_config", "metrics")
 def load_episode(folder: str | Path):
     """(meta, views [(rgb, depth, extrinsic, camera)], TSDF points, colours) of a saved episode folder."""
     folder = Path(folder)
+    if not folder.is_dir():
+        raise ColmarError(f"{folder}: no such folder (write an episode there with `colmar rollout --save-episode "
+                          f"{folder}`)")
     for name in ("views.npz", "tsdf_points.npz", "episode.json"):
         if not (folder / name).is_file():
             raise ColmarError(f"{folder}: not a saved episode (no {name}; write one with `colmar rollout "
@@ -227,6 +230,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     _save_grid(out / "test_views.png", _comparison_tiles([rendered], test), COMPARISON_COLUMNS)
     if mesh_metrics is not None:
         _save_grid(out / "test_views_tsdf_mesh.png", _comparison_tiles([mesh_rgb, rendered], test), 3)
+    else:  # an earlier fit's in this folder (--overwrite) would show another fit
+        (out / "test_views_tsdf_mesh.png").unlink(missing_ok=True)
     _save_grid(out / "test_errors.png", _error_tiles(rendered, test, classes["unseen_surface"]),
                2 * COMPARISON_COLUMNS)
     result = {**{key: round(float(value), 4) for key, value in metrics.items()},

@@ -10,6 +10,7 @@ import os
 import random
 import re
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -69,10 +70,16 @@ def save_checkpoint(run_dir: str | Path, payload: dict, keep: int) -> Path:
 
 def load_checkpoint(path: str | Path) -> dict:
     path = Path(path)
+    if path.is_dir():
+        found = list_checkpoints(path)
+        raise CheckpointError(f"{path}: a folder, not a checkpoint file; pass a .pt file"
+                              + (f", e.g. its latest, {found[-1]}" if found else ""))
     if not path.is_file():
         raise CheckpointError(f"{path}: checkpoint not found")
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns about foreign pickles before failing on them
+            warnings.simplefilter("ignore")
+            payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:  # truncated zip, foreign pickle, random bytes...
         # torch's own text advises weights_only=False (an unsafe load) and runs to many lines: not passed on.
         raise CheckpointError(f"{path}: not a readable COLMAR checkpoint (corrupt, truncated or not a torch "

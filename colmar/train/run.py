@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -69,6 +70,9 @@ def train_from_cli(args) -> int:
     pool = make_pool(config, args.address)
     evaluations = make_evaluations(config, run_dir, args.address)
     trainer = Trainer(config, run_dir, resume=bool(args.resume), pool=pool, evaluation_hook=evaluations)
+    if trainer.iteration >= config.train.iterations:
+        print(f"{run_dir}: already at iteration {trainer.iteration} of {config.train.iterations}, nothing to train "
+              f"(`--iterations N` trains on to N)", file=sys.stderr)
     trainer.run(show_progress=not args.quiet)
     print(f"run directory: {run_dir.resolve()} (iteration {trainer.iteration}, {trainer.env_steps:,} agent-steps)")
     finish_evaluations(evaluations, show_progress=not args.quiet)
