@@ -52,7 +52,10 @@ def _add_protocol_flags(parser: argparse.ArgumentParser) -> None:
     """The evaluation protocol's flags, shared by `colmar evaluate` and `colmar service submit`."""
     parser.add_argument("--methods", default="random,greedy,frontier",
                         help="comma list of random, greedy, frontier, oracle (reference, GT access), "
-                             "ckpt:PATH[@label] (default: random,greedy,frontier)")
+                             "ckpt:PATH[@label] (default: random,greedy,frontier). A checkpoint runs with the "
+                             "inputs it was trained with (observation.*, sensor.width/height, stay_action): "
+                             "give them as overrides where they differ from the defaults (e.g. the demo's "
+                             "configs/local.yaml trains at 48x48; the error lists them)")
     parser.add_argument("--scenes", default="procedural-eval:4", help="scene spec (default: procedural-eval:4)")
     parser.add_argument("--agents", default="2", help="comma list of team sizes N (default 2)")
     parser.add_argument("--budget", default="100", help="comma list of budgets T, steps per agent (default 100)")
@@ -130,7 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("overrides", nargs="*", metavar="key.path=value")
     train.set_defaults(handler=_train)
 
-    config = commands.add_parser("config", help="every experiment-config key with its value and meaning")
+    config = commands.add_parser("config", help="every experiment-config key with its value and meaning",
+                                 description="Prints every key of the experiment config (as `colmar train` takes it) "
+                                             "with its value, bounds and meaning; with --config and overrides, "
+                                             "the values they give.")
     config.add_argument("--config", default=None, help="show the values of this YAML file (default: the built-in defaults)")
     config.add_argument("overrides", nargs="*", metavar="key.path=value")
     config.set_defaults(handler=_config)
@@ -140,10 +146,17 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", default=None, help="PNG path (default: RUN_DIR/figures/training_dynamics.png)")
     plot.set_defaults(handler=_plot)
 
-    rollout = commands.add_parser("rollout", help="run one episode of a method and print its metrics",
-                                  formatter_class=argparse.RawDescriptionHelpFormatter,
-                                  epilog="env overrides: key.path=value on the env config, e.g. sensor.width=32 "
-                                         "reward.penalties=false")
+    rollout = commands.add_parser(
+        "rollout", help="run one episode of a method and print its metrics",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="One episode: a team of N agents under step budget T, from the seed's start poses,\n"
+                    "fusing depth into one shared TSDF; prints coverage, accuracy, Chamfer, collision rate.\n"
+                    "--save-episode keeps its RGB-D views for `colmar reconstruct`.",
+        epilog="env overrides: key.path=value on the env config, e.g. sensor.width=32 reward.penalties=false\n"
+               "examples:\n"
+               "  colmar rollout --method frontier --scene procedural:3 --agents 2 --budget 100 --json\n"
+               "  colmar rollout --method greedy --scene ../shared/scenes/living-room.ply --up-axis y "
+               "--figures /tmp/figs")
     rollout.add_argument("--method", default="random",
                          help="random (default), greedy, frontier, oracle (a reference with GT access) or ckpt:PATH[@label]")
     _add_scene_flags(rollout)
@@ -299,7 +312,15 @@ def build_parser() -> argparse.ArgumentParser:
         action_parser.add_argument("--address", default=None,
                                    help="Ray cluster address (default: RAY_ADDRESS, else the local `ray start` cluster)")
 
-    demo = commands.add_parser("demo", help="the main job at demo size; prints where its results are")
+    demo = commands.add_parser(
+        "demo", help="the main job at demo size; prints where its results are",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="What `make demo` runs, in ~3 minutes on 2 CPU cores: a camera flight that fuses the maps\n"
+                    "(overview.png, tsdf_mesh.ply), PPO training with 2 Ray rollout workers on procedural scenes\n"
+                    "(configs/local.yaml, in run/), then one evaluation-service job: the checkpoint against\n"
+                    "random, greedy and frontier on held-out scenes, and a 3DGS fit of one of its episodes\n"
+                    "scored on held-out test views. The last line says where the results are.\n"
+                    "Longer: `colmar demo train.iterations=50 --splat-iterations 3000`.")
     demo.add_argument("--out", default="demo-output", help="output folder (default: demo-output)")
     demo.add_argument("--splat-iterations", type=int, default=300, help="3DGS fit steps (default 300)")
     demo.add_argument("--scene", default="procedural:1", help="scene of the simulation overview (default: procedural:1)")
