@@ -158,7 +158,10 @@ def test_resume_continues_counters_and_metrics_without_gap_or_duplicate(tmp_path
 
 def test_resuming_a_finished_run_says_there_is_nothing_to_train(tmp_path, capsys):
     run_dir = tmp_path / "run"
-    Trainer(ci_config("train.iterations=2", "train.checkpoint_every=2"), run_dir).run(show_progress=False)
+    Trainer(ci_config("train.iterations=2", "train.checkpoint_every=2"), run_dir).run()
+    # off a terminal the progress bar gives way to plain lines on stderr (logs, `ray job logs`)
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("iteration ")]
+    assert [line.split(":")[0] for line in lines] == ["iteration 1/2", "iteration 2/2"] and "env-steps/s" in lines[-1]
     assert main(["train", "--resume", str(run_dir), "--workers", "0", "--quiet"]) == 0
     captured = capsys.readouterr()
     assert f"{run_dir}: already at iteration 2 of 2, nothing to train (`--iterations N` trains on to N)" in captured.err

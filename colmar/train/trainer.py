@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import secrets
+import sys
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -207,9 +208,13 @@ class Trainer:
                     tracker.log(metrics, step=self.iteration)
                     logged.append(metrics)
                     reward = metrics["episode_reward_mean"]
-                    progress.update(task, completed=self.iteration, status=(
-                        f"{metrics['env_steps_per_s']:.0f} env-steps/s  reward "
-                        f"{'-' if reward is None else f'{reward:.2f}'}  coverage {metrics['map_quality_mean']:.1f}%"))
+                    status = (f"{metrics['env_steps_per_s']:.0f} env-steps/s  reward "
+                              f"{'-' if reward is None else f'{reward:.2f}'}  coverage {metrics['map_quality_mean']:.1f}%")
+                    progress.update(task, completed=self.iteration, status=status)
+                    # Off a terminal (a log file, `ray job logs`) no bar draws: a line every ~5 % instead.
+                    if show_progress and progress.disable and (self.iteration % max(1, total // 20) == 0
+                                                               or self.iteration == total):
+                        print(f"iteration {self.iteration}/{total}: {status}", file=sys.stderr, flush=True)
                     saved = None
                     if self.iteration % self.config.train.checkpoint_every == 0 or self.iteration == total:
                         saved = self._save_checkpoint()
