@@ -13,3 +13,9 @@ def progress_bar(*columns, show: bool = True, transient: bool = True):
 
     console = Console(stderr=True)
     return Progress(*columns, console=console, transient=transient, disable=not (show and console.is_terminal))
+
+
+def plain_line_due(progress, show: bool, done: int, total: int) -> bool:
+    """Whether the `done`th of `total` units gets a plain progress line on stderr: only where the
+    bar does not draw (off a terminal: a log, `ray job logs`), about every 5 % and at the end."""
+    return show and progress.disable and (done == total or done % max(1, total // 20) == 0)

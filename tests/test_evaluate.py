@@ -38,12 +38,15 @@ def test_an_earlier_evaluation_is_replaced_only_with_overwrite(first_run, tmp_pa
     shutil.copytree(first_run, out)
     before = (out / "results.jsonl").read_text()
     other = ["evaluate", "--methods", "random", "--scenes", "procedural:3:rooms=1", "--agents", "1", "--budget", "4",
-             "--seeds", "1", "--quiet", "--out", str(out), *SMALL_OVERRIDES]
+             "--seeds", "1", "--out", str(out), *SMALL_OVERRIDES]
     assert main(other) == 2
     assert f"--out {out}: already holds a result (results.jsonl); pass --overwrite" in capsys.readouterr().err
     assert (out / "results.jsonl").read_text() == before
     assert main([*other, "--overwrite"]) == 0
     assert len((out / "results.jsonl").read_text().splitlines()) == 1
+    # off a terminal, plain progress lines on stderr stand in for the bar; stdout has only the results
+    captured = capsys.readouterr()
+    assert "episode 1/1 done: random on procedural" in captured.err and "episode 1/1" not in captured.out
     # the earlier run's figures (N = 2, oracle) are gone: the folder shows one evaluation
     assert sorted(path.name for path in (out / "figures").iterdir()) == ["coverage_N1_T4.png", "coverage_random.png"]
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+import sys
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable, Sequence
@@ -433,9 +434,17 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
 def _execute(episodes: list[Episode], base: EnvConfig, workers: int, show_progress: bool) -> list:
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    from colmar.progress import progress_bar
+    from colmar.progress import plain_line_due, progress_bar
 
     total_steps = sum(e.budget for e in episodes)
+    finished = []
+
+    def report(episode: Episode) -> None:
+        finished.append(episode)
+        if plain_line_due(progress, show_progress, len(finished), len(episodes)):
+            print(f"episode {len(finished)}/{len(episodes)} done: {episode.method} on {episode.source.name}, "
+                  f"N={episode.agents} T={episode.budget} seed={episode.seed}", file=sys.stderr, flush=True)
+
     with progress_bar(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       TimeRemainingColumn(), show=show_progress, transient=False) as progress:
         steps_task = progress.add_task(f"evaluate: {len(episodes)} episodes (agent-team steps)", total=total_steps)
@@ -449,10 +458,12 @@ def _execute(episodes: list[Episode], base: EnvConfig, workers: int, show_progre
                 # An episode that ended early still counts its whole budget.
                 progress.update(steps_task, completed=before + episode.budget)
                 results.append(result)
+                report(episode)
             return results
 
         def done(index: int) -> None:
             progress.advance(steps_task, episodes[index].budget)
+            report(episodes[index])
 
         progress.update(steps_task, description=f"evaluate on Ray: {len(episodes)} episodes, {workers} workers")
         return _run_on_ray(episodes, base, workers, done)

@@ -189,7 +189,7 @@ class Trainer:
     def run(self, iterations: int | None = None, show_progress: bool = True) -> list[dict]:
         from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-        from colmar.progress import progress_bar
+        from colmar.progress import plain_line_due, progress_bar
 
         total = iterations or self.config.train.iterations
         if self.pool is None:
@@ -211,9 +211,7 @@ class Trainer:
                     status = (f"{metrics['env_steps_per_s']:.0f} env-steps/s  reward "
                               f"{'-' if reward is None else f'{reward:.2f}'}  coverage {metrics['map_quality_mean']:.1f}%")
                     progress.update(task, completed=self.iteration, status=status)
-                    # Off a terminal (a log file, `ray job logs`) no bar draws: a line every ~5 % instead.
-                    if show_progress and progress.disable and (self.iteration % max(1, total // 20) == 0
-                                                               or self.iteration == total):
+                    if plain_line_due(progress, show_progress, self.iteration, total):
                         print(f"iteration {self.iteration}/{total}: {status}", file=sys.stderr, flush=True)
                     saved = None
                     if self.iteration % self.config.train.checkpoint_every == 0 or self.iteration == total:
