@@ -187,8 +187,9 @@ def test_lpips_weights_loader_is_restricted(tmp_path):
 
     path = tmp_path / "evil.ckpt"
     path.write_bytes(pickle.dumps({"AlexNet_0": Evil()}))
+    # (the refused global is whatever `print` is: Ray replaces it in a process that imported it)
     with pytest.raises(ColmarError, match=r"evil.ckpt: unreadable LPIPS AlexNet weights \(UnpicklingError: global "
-                                          r"builtins.print is not allowed"):
+                                          r"\S+ is not allowed"):
         M.load_lpips_alex_arrays(path)
     path.write_bytes(b"\x80\x04garbage")  # a truncated or foreign file: one line naming it
     with pytest.raises(ColmarError, match="evil.ckpt: unreadable LPIPS AlexNet weights"):
