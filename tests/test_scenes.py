@@ -50,7 +50,7 @@ def test_bad_mesh_files_give_one_clear_error(tmp_path):
         loaders.read_mesh(tmp_path / "missing.ply")
     corrupt = tmp_path / "corrupt.ply"
     corrupt.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99\n\x00\x01garbage")
-    with pytest.raises(SceneError, match="corrupt.ply"):
+    with pytest.raises(SceneError, match="corrupt.ply: cannot read mesh: corrupt, truncated or not a mesh file"):
         loaders.read_mesh(corrupt)
     empty = tmp_path / "empty.obj"
     empty.write_text("# nothing here\n")

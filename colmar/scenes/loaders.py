@@ -48,7 +48,8 @@ def read_mesh(path: str | Path) -> trimesh.Trimesh:
     try:
         mesh = trimesh.load(path, force="mesh", process=False)
     except Exception as error:  # trimesh raises many types for corrupt files
-        raise SceneError(f"{path}: cannot read mesh ({type(error).__name__}: {error})") from None
+        raise SceneError(f"{path}: cannot read mesh: corrupt, truncated or not a mesh file "
+                         f"({type(error).__name__}: {error})") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) == 0:
         raise SceneError(f"{path}: mesh is empty (no triangles)")
     if not np.isfinite(mesh.vertices).all():
