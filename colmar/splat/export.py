@@ -6,10 +6,10 @@ x y z nx ny nz f_dc_0..2 f_rest_0..(3K-1) opacity scale_0..2 rot_0..3, with raw
 f_rest block is channel-major: shN (N, K, 3) is stored as (N, 3, K) flattened, so
 f_rest_0..K-1 are the red coefficients. The file always holds degree 3 (K = 15, 45 f_rest): the
 reference code and viewers built on it (SIBR) read exactly that many, so lower degrees are written
-zero-padded, and reading drops the high bands that are zero for every Gaussian. Normals are zeros. Written and read with numpy
-structured arrays; Open3D and trimesh open the file as a point cloud. The fit's eps2d
-(`SplatFitConfig.eps2d`, 0.01 px^2) is not stored: viewers add their own (often 0.3 px^2),
-which renders the Gaussians slightly softer than they were fitted.
+zero-padded, and reading drops the high bands that are zero for every Gaussian. Normals are zeros.
+Written and read with numpy structured arrays; Open3D and trimesh open the file as a point
+cloud. The fit's eps2d (`SplatFitConfig.eps2d`, 0.01 px^2) is not stored: viewers add their own
+(often 0.3 px^2), which renders the Gaussians slightly softer than they were fitted.
 """
 
 from __future__ import annotations
