@@ -2,6 +2,7 @@
 
 import json
 import os
+import subprocess
 import sys
 
 import numpy as np
@@ -266,6 +267,13 @@ def test_a_saved_episode_needs_no_scene_mesh_to_be_reconstructed(tmp_path, capsy
     assert result["test_views"] == 32
     saved = last_json_line((tmp_path / "out" / "metrics.json").read_text().replace("\n", " "))
     assert saved["psnr"] == result["psnr"] and saved["fit"]["views"] == result["views"]
+    assert (tmp_path / "out" / "psnr_by_distance.png").is_file()
+    # nor Open3D (a GPU machine may have none): the whole command, in a fresh process, never imports it
+    probe = ("import sys\nfrom colmar.cli import main\n"
+             f"assert main(['reconstruct', {str(episode)!r}, '--out', {str(tmp_path / 'fresh')!r}, "
+             "'--iterations', '2']) == 0\nassert 'open3d' not in sys.modules, 'open3d was imported'")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
 
 
 def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys, monkeypatch):

@@ -198,6 +198,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     ("init_voxel=0.05", ...) change `SplatFitConfig` fields (see `fit_config`); `score_tsdf_mesh`
     also scores the episode's fused TSDF mesh on the same test views (`tsdf_mesh_metrics`)."""
     from colmar.splat.export import save_ply
+    from colmar.splat.figures import plot_psnr_by_distance
     from colmar.splat.fit import evaluate_views, fit_gaussians
     from colmar.splat.metrics import error_shares, lpips_model, pixel_classes, psnr_per_image
     from colmar.splat.testviews import observed_masks
@@ -243,11 +244,13 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     if mesh_metrics is not None:
         result["tsdf_mesh_psnr"] = mesh_metrics["psnr"]
     per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
-    (out / "metrics.json").write_text(jsonout.dumps(
-        {**result, "psnr_per_test_view": per_view,
-         "nearest_view_m_per_test_view": [round(float(value), 3) for value in nearest], "error_shares": shares, "fit": _plain(stats),
-         "fit_config": stats["config"], **({"tsdf_mesh": mesh_metrics} if mesh_metrics is not None else {})},
-        indent=2) + "\n")
+    stored = {**result, "psnr_per_test_view": per_view,
+              "nearest_view_m_per_test_view": [round(float(value), 3) for value in nearest], "error_shares": shares,
+              "fit": _plain(stats), "fit_config": stats["config"],
+              **({"tsdf_mesh": mesh_metrics} if mesh_metrics is not None else {})}
+    (out / "metrics.json").write_text(jsonout.dumps(stored, indent=2) + "\n")
+    plot_psnr_by_distance({"3DGS": stored}, out / "psnr_by_distance.png",
+                          f"{result['scene']}: {len(test)} held-out test views, {len(views)} episode views")
     return result
 
 
