@@ -84,16 +84,19 @@ def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict
     return flat
 
 
-def plot_splat_comparison(spec: JobSpec, reconstructions: dict[str, dict], job_dir: Path) -> Path:
-    """splats/photometric.png: the fitted methods' PSNR and where their colour error lies."""
+def plot_splat_comparison(spec: JobSpec, reconstructions: dict[str, dict], job_dir: Path) -> None:
+    """splats/photometric.png (the fitted methods' PSNR and where their colour error lies) and
+    splats/psnr_by_distance.png (each test view's PSNR against its distance to the episode's cameras)."""
     from colmar.baselines import method_label
     from colmar.eval.figures import plot_photometric
     from colmar.eval.protocol import method_file_name
+    from colmar.splat.figures import plot_psnr_by_distance
 
     fits = {method_label(method): json.loads((job_dir / "splats" / method_file_name(method) / "metrics.json")
                                              .read_text()) for method in reconstructions}
-    return plot_photometric(fits, job_dir / "splats" / "photometric.png",
-                            fit_title(spec, next(iter(fits.values()))["test_views"]))
+    title = fit_title(spec, next(iter(fits.values()))["test_views"])
+    plot_photometric(fits, job_dir / "splats" / "photometric.png", title)
+    plot_psnr_by_distance(fits, job_dir / "splats" / "psnr_by_distance.png", title)
 
 
 def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Path]:
@@ -108,6 +111,7 @@ def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Pa
         figures[f"{label}/3dgs/test_views"] = job_dir / "splats" / name / "test_views.png"
     if reconstructions:
         figures["3dgs/photometric"] = job_dir / "splats" / "photometric.png"
+        figures["3dgs/psnr_by_distance"] = job_dir / "splats" / "psnr_by_distance.png"
     return figures
 
 

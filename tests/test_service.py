@@ -79,7 +79,7 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
     assert "## 3DGS on 32 held-out test views" in result["tables"] and "| random | " in result["tables"]
     for name in ("episodes/random/views.npz", "episodes/random/tsdf_mesh.ply", "episodes/random/map_progress.png",
                  "splats/random/gaussians.ply", "splats/random/test_views.png", "splats/photometric.png",
-                 "result.json"):
+                 "splats/psnr_by_distance.png", "result.json"):
         assert (job_dir / name).is_file(), name
     assert [s["method"] for s in by_id[plain]["result"]["summary"]] == ["random", "greedy"]
 
@@ -93,7 +93,8 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
     assert history[-1]["random/3dgs/psnr"] == pytest.approx(splat["psnr"])
     assert history[-1]["random/3dgs/tsdf_mesh_psnr"] == pytest.approx(splat["tsdf_mesh_psnr"])
     images = {path.name.split("_")[0] for path in (run_file.parent / "files" / "media").rglob("*.png")}
-    assert {"test", "map", "coverage", "photometric"} <= images, images
+    assert {"test", "map", "coverage", "photometric", "psnr"} <= images, images
+    assert history[-1]["random/3dgs/nearest_view_m"] == pytest.approx(splat["nearest_view_m"])
     assert list((run_file.parent / "files" / "media" / "table").rglob("summary*.table.json"))
 
     # Idempotent: the same spec again is the same job, and a new service on the folder reruns nothing.
