@@ -445,18 +445,14 @@ def _rollout(args) -> int:
 def _evaluate(args) -> int:
     from colmar.config import load_config, reject_flag_overrides
     from colmar.env import EnvConfig
-    from colmar.eval import run_evaluation, stale_outputs
+    from colmar.eval import run_evaluation
 
     _check_output_folder(args.out, "--out", "results.jsonl", args.overwrite)
     reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
     config = load_config(EnvConfig, None, list(args.overrides))
-    earlier = {path: path.stat().st_mtime_ns for path in stale_outputs(args.out)}  # with --overwrite
     result = run_evaluation(args.methods, args.scenes, args.agents, args.budget, args.seeds, args.out,
                             workers=args.workers, config=config, show_progress=not args.quiet,
                             figures=not args.no_figures)
-    for path, written in earlier.items():  # after the run, so a failed one loses nothing
-        if path.is_file() and path.stat().st_mtime_ns == written:  # not rewritten: another method, N or T, or --no-figures
-            path.unlink()
     print(result["paths"]["tables.md"].read_text())
     print(f"wrote {args.out}: {', '.join(sorted(p.name for p in result['paths'].values()))}")
     return 0

@@ -9,11 +9,10 @@ from colmar.eval.protocol import (
     plan_episodes,
     plot_curves,
     run_evaluation,
-    stale_outputs,
     summarise,
     summary_columns,
     tables_markdown,
 )
 
 __all__ = ["METRICS", "Episode", "method_info", "parse_seeds", "plan_episodes", "plot_curves", "run_evaluation",
-           "stale_outputs", "summarise", "summary_columns", "tables_markdown"]
+           "summarise", "summary_columns", "tables_markdown"]

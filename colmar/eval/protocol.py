@@ -370,20 +370,11 @@ def plot_curves(curves: list[dict], methods: Sequence[str], out_dir: Path) -> li
     return written
 
 
-OUTPUT_FILES = ("results.jsonl", "curves.jsonl", "summary.csv", "tables.md", "protocol.json")
-
-
-def stale_outputs(out: str | Path) -> list[Path]:
-    """The files an earlier evaluation wrote in `out` (the figures of other methods, N and T among them)."""
-    out = Path(out)
-    return [path for path in (*(out / name for name in OUTPUT_FILES), *(out / "figures").glob("coverage_*.png"))
-            if path.is_file()]
-
-
 def write_outputs(out: Path, rows: list[dict], curves: list[dict], methods: Sequence[str], protocol: dict,
                   figures: bool = True) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
-    paths = {name: out / name for name in OUTPUT_FILES}
+    paths = {name: out / name for name in ("results.jsonl", "curves.jsonl", "summary.csv", "tables.md",
+                                           "protocol.json")}
     paths["results.jsonl"].write_text("".join(jsonout.dumps(row) + "\n" for row in rows))
     paths["curves.jsonl"].write_text("".join(jsonout.dumps(curve) + "\n" for curve in curves))
     summary = summarise(rows, methods)
@@ -393,9 +384,14 @@ def write_outputs(out: Path, rows: list[dict], curves: list[dict], methods: Sequ
         writer.writerows(summary)
     paths["tables.md"].write_text(tables_markdown(summary, protocol))
     paths["protocol.json"].write_text(jsonout.dumps(protocol, indent=2) + "\n")
+    written = []
     if figures:
         paths["figures"] = out / "figures"
-        plot_curves(curves, methods, paths["figures"])
+        written = plot_curves(curves, methods, paths["figures"])
+    # An earlier evaluation's figures (other methods, N or T; `colmar evaluate --overwrite`) would
+    # show beside this one's as if they were its own.
+    for stale in set((out / "figures").glob("coverage_*.png")) - set(written):
+        stale.unlink()
     return paths
 
 
