@@ -102,6 +102,22 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_flags(info, positional=True)
     info.add_argument("--json", action="store_true", help="print one JSON object")
     info.set_defaults(handler=_scenes_info)
+    prepare = scene_commands.add_parser(
+        "prepare", help="precompute GT samples, flight volumes and observable sets of a split on all cores",
+        description="Writes every derived artefact of each scene of SPEC to the on-disk scene cache "
+                    "(COLMAR_CACHE_DIR, default ~/.cache/colmar), so that no env computes one later. They depend "
+                    "on the env config (agent radius, occupancy cell size, sensor): prepare with the config that "
+                    "trains. `colmar train` prepares its own training split before the first iteration.",
+        epilog="examples:\n  colmar scenes prepare procedural-train:64\n"
+               "  colmar scenes prepare procedural-train:16 --config configs/local.yaml --workers 2",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_scene_flags(prepare, positional=True)
+    prepare.add_argument("--config", default=None, help="experiment config whose env section applies (default: built-in)")
+    prepare.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                         help="processes (default: one per core)")
+    prepare.add_argument("--json", action="store_true", help="print one JSON object per scene")
+    prepare.add_argument("overrides", nargs="*", metavar="key.path=value", help="config overrides, e.g. env.sensor.width=48")
+    prepare.set_defaults(handler=_scenes_prepare)
     generate = scene_commands.add_parser("generate", help="write a procedural scene as a PLY mesh")
     generate.add_argument("--seed", type=int, required=True)
     generate.add_argument("--rooms", type=int, default=None, help="number of rooms (default: drawn from the seed, 2-8)")
@@ -354,6 +370,27 @@ def _scenes_info(args) -> int:
               f"bounds {[round(v, 2) for v in lo]} .. {[round(v, 2) for v in hi]} m, "
               f"flight volume {flight['cubic_metres']} m^3 ({flight['cells']:,} cells of {flight['cell_size']} m), "
               f"{info['gt_samples']:,} GT samples")
+    return 0
+
+
+def _scenes_prepare(args) -> int:
+    from colmar.config import load_config
+    from colmar.errors import ConfigError
+    from colmar.scenes.prepare import prepare_with_progress
+    from colmar.scenes.spec import parse_scene_spec
+    from colmar.train.config import ExperimentConfig
+
+    if args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: need at least 1")
+    config = load_config(ExperimentConfig, args.config, args.overrides)
+    sources = parse_scene_spec(args.scene, args.up_axis, args.scale)
+    summaries = prepare_with_progress(sources, config.env, args.workers)
+    for summary in summaries:
+        if args.json:
+            print(jsonout.dumps(summary))
+        else:
+            print(f"{summary['scene']}: {summary['gt_samples']:,} GT samples, {summary['observable']:,} observable, "
+                  f"{summary['flight_cells']:,} flight cells ({summary['seconds']:.1f} s)")
     return 0
 
 

@@ -181,3 +181,45 @@ def test_action_mask_marks_translations_that_would_collide():
             break
         env.step({"agent_0": 0, "agent_1": 6})
     assert env.action_masks()[0, 0] == 0
+
+
+def _trace(env, scene_index: int, seed: int, steps: int) -> list:
+    """Everything an episode shows the learner and the tables: observations, rewards, infos, metrics."""
+    observations, _ = env.reset(seed=seed, options={"scene_index": scene_index})
+    trace = [observations]
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        trace.append(env.step({a: int(rng.integers(10)) for a in env.agents}))
+    trace.append(env.episode_metrics())
+    return trace
+
+
+def _assert_same(a, b):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for key in a:
+            _assert_same(a[key], b[key])
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            _assert_same(x, y)
+    else:
+        np.testing.assert_array_equal(a, b)
+
+
+def test_reset_into_a_cached_scene_matches_a_fresh_env():
+    scenes = parse_scene_spec("procedural:3:rooms=1") + parse_scene_spec("procedural:5:rooms=1")
+    reused = ReconstructionEnv(scenes, SMALL)
+    _trace(reused, 0, seed=7, steps=5)
+    _trace(reused, 1, seed=8, steps=5)  # another scene in between: the TSDF is shared, the rest kept per scene
+    again = _trace(reused, 0, seed=9, steps=6)
+    assert len(reused._scene_cache) == 2
+    _assert_same(again, _trace(ReconstructionEnv(scenes, SMALL), 0, seed=9, steps=6))
+
+
+def test_scenes_in_memory_bounds_the_per_env_scene_cache():
+    scenes = parse_scene_spec("procedural:3:rooms=1") + parse_scene_spec("procedural:5:rooms=1")
+    env = ReconstructionEnv(scenes, EnvConfig(**{**SMALL.__dict__, "scenes_in_memory": 1}))
+    env.reset(seed=0, options={"scene_index": 0})
+    env.reset(seed=0, options={"scene_index": 1})
+    assert [source.name for source in env._scene_cache] == [scenes[1].name]

@@ -282,3 +282,12 @@ def test_coverage_argument_errors(room):
     with pytest.raises(ValueError, match=r"gt_points must have shape \(N, 3\)"):
         CoverageTracker(gt[:, :2])
     assert tracker.update(np.zeros((0, 64, 64), np.float32), CAMERA, np.zeros((0, 4, 4))) == 0
+
+
+def test_coverage_buckets_are_the_lexicographic_cube_ids():
+    from colmar.metrics.reconstruction import BUCKET_SIZE, _bucket_ids
+
+    points = np.random.default_rng(0).uniform(-3.2, 7.9, size=(5000, 3))
+    _, expected = np.unique(np.floor(points / BUCKET_SIZE), axis=0, return_inverse=True)
+    np.testing.assert_array_equal(_bucket_ids(points), expected.reshape(-1))
+    assert _bucket_ids(np.zeros((0, 3))).shape == (0,)

@@ -219,3 +219,21 @@ def test_cli_scenes_generate_writes_the_seeded_scene(tmp_path, capsys):
     assert out.read_bytes() == again.read_bytes()
     assert main(["scenes", "info", str(out), "--json"]) == 0
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["triangles"] > 0
+
+
+def test_cli_scenes_prepare_fills_the_disk_cache_in_worker_processes(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("COLMAR_CACHE_DIR", str(tmp_path / "cache"))
+    spec = "procedural:3:rooms=1"
+    assert main(["scenes", "prepare", spec, "--workers", "2", "--json", "env.sensor.width=32",
+                 "env.sensor.height=32"]) == 0
+    summary = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert summary["scene"] == "procedural:3:rooms=1" and 0 < summary["observable"] <= summary["gt_samples"]
+    kinds = sorted(path.name.split("-")[0] for path in (tmp_path / "cache").glob("*.npz"))
+    assert kinds == ["flight", "gt", "observable"]
+    # The env with that sensor reads them: nothing new is computed.
+    from colmar.env import EnvConfig, ReconstructionEnv
+    from colmar.env.config import SensorConfig
+    ReconstructionEnv(spec, EnvConfig(num_agents=1, sensor=SensorConfig(width=32, height=32))).reset(seed=0)
+    assert len(list((tmp_path / "cache").glob("*.npz"))) == 3
+    assert main(["scenes", "prepare", spec, "--workers", "0"]) == 2
+    assert "--workers 0" in capsys.readouterr().err

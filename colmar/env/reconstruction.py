@@ -9,7 +9,7 @@ ends at `budget` steps (truncation) or, optionally, when no frontier remains
 
 from __future__ import annotations
 
-from collections import deque
+from collections import OrderedDict, deque
 from typing import Sequence
 
 import numpy as np
@@ -23,7 +23,7 @@ from colmar.env.observations import ObservationBuilder, observation_space, pose_
 from colmar.env.primitives import IS_TRANSLATION, apply_primitives, num_primitives
 from colmar.geometry import PinholeCamera, extrinsic_matrices
 from colmar.mapping.team import TeamMap
-from colmar.mapping.tsdf import TSDFConfig
+from colmar.mapping.tsdf import TSDFConfig, TSDFMap
 from colmar.metrics import CoverageTracker, observable_mask, reconstruction_metrics
 from colmar.scenes.scene import SceneParams
 from colmar.scenes.spec import SceneSource, parse_scene_specs
@@ -53,7 +53,9 @@ class ReconstructionEnv(ParallelEnv):
         self._observation_space = observation_space(config)
         self._action_space = spaces.Discrete(num_primitives(config.stay_action))
         self._rng = np.random.default_rng()
-        self._scene_cache: dict[SceneSource, tuple] = {}
+        # Per scene, everything that depends only on it; one TSDF serves them all (reset clears it).
+        self._scene_cache: OrderedDict[SceneSource, tuple] = OrderedDict()
+        self._tsdf: TSDFMap | None = None
         self.scene = None
 
     # ---------------------------------------------------------------- spaces
@@ -65,13 +67,20 @@ class ReconstructionEnv(ParallelEnv):
 
     # ---------------------------------------------------------------- episode
     def _activate_scene(self, source: SceneSource) -> None:
-        if source not in self._scene_cache:
+        """Make `source` the current scene; its derived state is built once and kept (LRU, scenes_in_memory)."""
+        if source in self._scene_cache:
+            self._scene_cache.move_to_end(source)
+        else:
             scene = source.load(self.scene_params)
+            if self._tsdf is None:
+                self._tsdf = TSDFMap(self.tsdf_config)
             team_map = TeamMap(scene, self.tsdf_config, self.config.map.visit_cell_size,
-                               self.config.map.min_frontier_cluster)
+                               self.config.map.min_frontier_cluster, tsdf=self._tsdf)
             builder = ObservationBuilder(scene.grid, scene.bounds, self.config)
             coverage = CoverageTracker(scene.gt_points, observable=observable_mask(scene, self.camera))
-            self._scene_cache = {source: (scene, team_map, builder, coverage)}  # one scene's maps at a time
+            self._scene_cache[source] = (scene, team_map, builder, coverage)
+            while len(self._scene_cache) > self.config.scenes_in_memory:
+                self._scene_cache.popitem(last=False)
         self.scene, self.team_map, self.builder, self.coverage = self._scene_cache[source]
 
     def reset(self, seed: int | None = None, options: dict | None = None):

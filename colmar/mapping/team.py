@@ -25,9 +25,11 @@ class FusionResult:
 
 
 class TeamMap:
-    def __init__(self, scene, tsdf_config: TSDFConfig, visit_cell_size: float = 0.5, min_frontier_cluster: int = 5):
+    def __init__(self, scene, tsdf_config: TSDFConfig, visit_cell_size: float = 0.5, min_frontier_cluster: int = 5,
+                 tsdf: TSDFMap | None = None):
+        """`tsdf`: a map to reuse (an env keeps one across its scenes; `reset` clears it), else a new one."""
         self.scene = scene
-        self.tsdf = TSDFMap(tsdf_config)
+        self.tsdf = tsdf if tsdf is not None else TSDFMap(tsdf_config)
         self.occupancy = OccupancyGrid(scene.grid)
         self.visits = VisitMap.for_grid(scene.grid, visit_cell_size)
         self.min_frontier_cluster = min_frontier_cluster

@@ -65,8 +65,23 @@ def finish_evaluations(evaluations, show_progress: bool = True) -> list[dict]:
     return finished
 
 
+def prepare_training_scenes(config: ExperimentConfig, show_progress: bool = True) -> None:
+    """Every derived artefact of the training split on disk before the first iteration (one process per
+    rollout worker), so that no observable set is computed inside a timed iteration."""
+    from colmar.scenes.prepare import prepare_with_progress
+    from colmar.scenes.spec import parse_scene_specs
+
+    sources = parse_scene_specs(config.scenes.train)
+    started = time.perf_counter()
+    prepare_with_progress(sources, config.env, max(1, config.train.workers), show_progress,
+                          label=f"preparing {len(sources)} training scenes")
+    if show_progress:
+        print(f"training scenes ready: {len(sources)} in {time.perf_counter() - started:.1f} s", file=sys.stderr)
+
+
 def train_from_cli(args) -> int:
     config, run_dir = resolve_config(args)
+    prepare_training_scenes(config, show_progress=not args.quiet)
     pool = make_pool(config, args.address)
     evaluations = make_evaluations(config, run_dir, args.address)
     trainer = Trainer(config, run_dir, resume=bool(args.resume), pool=pool, evaluation_hook=evaluations)
