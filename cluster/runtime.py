@@ -48,6 +48,7 @@ class RayWorkerPool:
         self.workers = [RolloutWorker.options(num_cpus=config.train.worker_cpus, scheduling_strategy="SPREAD")
                         .remote(plain, index) for index in range(config.train.workers)]
         self._weights_ref = None
+        self._in_flight: dict = {}  # async mode: object ref of each worker's running collection -> worker index
 
     def broadcast(self, weights, version: int) -> None:
         self._weights_ref = ray.put(weights)  # one copy in the object store, read by every worker
@@ -74,6 +75,29 @@ class RayWorkerPool:
                     pending[self._submit(index, steps)] = index
         return Collection(fragments, events)
 
+    def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
+        busy = set(self._in_flight.values())
+        for index in range(len(self.workers)):
+            if index not in busy:
+                self._in_flight[self._submit(index, steps)] = index
+        fragments, events, stale = [], [], 0
+        while len(fragments) < count:
+            done, _ = ray.wait(list(self._in_flight), num_returns=1)
+            index = self._in_flight.pop(done[0])
+            try:
+                fragment = ray.get(done[0])
+            except WORKER_FAILURES as error:
+                events.append({"event": "worker_failed", "worker": index, "error": type(error).__name__,
+                               "time": time.time(), "action": "recollect"})
+                self._wait_until_restarted(index)
+            else:
+                if fragment.policy_version < oldest_version:
+                    stale += 1
+                else:
+                    fragments.append(fragment)
+            self._in_flight[self._submit(index, steps)] = index  # on at once, with the latest weights
+        return Collection(fragments, events, stale)
+
     def _wait_until_restarted(self, index: int, timeout_s: float = 300.0) -> None:
         # Calls to a restarting actor fail fast with ActorUnavailableError; poll until it answers.
         deadline = time.monotonic() + timeout_s
@@ -94,3 +118,4 @@ class RayWorkerPool:
             ray.kill(worker, no_restart=True)
         self.workers = []
         self._weights_ref = None
+        self._in_flight = {}

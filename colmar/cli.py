@@ -228,6 +228,15 @@ def build_parser() -> argparse.ArgumentParser:
     rollout_bench.add_argument("overrides", nargs="*", metavar="key.path=value")
     rollout_bench.set_defaults(handler=_bench_rollout)
 
+    train_bench = bench_commands.add_parser(
+        "train", help="agent-steps/s of `colmar train` end to end vs the env alone on one core")
+    train_bench.add_argument("--config", default="configs/local.yaml", help="experiment config (default configs/local.yaml)")
+    train_bench.add_argument("--iterations", type=int, default=30, help="iterations run; the first 2 are warm-up")
+    train_bench.add_argument("--address", default=None, help="Ray address (default: local)")
+    train_bench.add_argument("--json", action="store_true")
+    train_bench.add_argument("overrides", nargs="*", metavar="key.path=value")
+    train_bench.set_defaults(handler=_bench_train)
+
     splat_bench = bench_commands.add_parser("splat", help="CPU 3DGS rasterizer forward+backward vs the dense reference")
     splat_bench.add_argument("--gaussians", type=int, default=20_000)
     splat_bench.add_argument("--width", type=int, default=128)
@@ -534,6 +543,12 @@ def _bench_rollout(args) -> int:
     from colmar.bench.rollout import run_rollout_benchmark
 
     return run_rollout_benchmark(args)
+
+
+def _bench_train(args) -> int:
+    from colmar.bench.train import run_train_benchmark
+
+    return run_train_benchmark(args)
 
 
 def _bench_splat(args) -> int:

@@ -163,3 +163,16 @@ def test_killed_trainer_resumes_to_the_same_final_iteration(tmp_path):
     rows = read_metrics(run_dir)
     assert [row["iteration"] for row in rows] == [1, 2, 3, 4, 5, 6]
     assert [row["env_steps"] for row in rows] == [32 * i for i in range(1, 7)]
+
+
+@pytest.mark.parametrize("lag", [1, 0])
+def test_async_mode_bounds_the_policy_lag_and_counts_dropped_fragments(local_ray, tmp_path, lag):
+    config = ci_config("train.mode=async", f"train.max_policy_lag={lag}", "train.iterations=4")
+    Trainer(config, tmp_path / "run", pool=RayWorkerPool(config)).run(show_progress=False)
+    rows = read_metrics(tmp_path / "run")
+    assert [row["iteration"] for row in rows] == [1, 2, 3, 4]
+    assert all(row["fragments"] == 2 and row["policy_lag_max"] <= lag for row in rows)
+    if lag:  # workers collect on during the update: from the second iteration on, with weights one update old
+        assert all(row["policy_lag_max"] == 1 for row in rows[1:]) and sum(r["stale_fragments"] for r in rows) == 0
+    else:  # what was collected during an update is one update old: dropped, counted, collected again
+        assert sum(row["stale_fragments"] for row in rows[1:]) >= 2

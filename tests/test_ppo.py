@@ -264,6 +264,35 @@ def test_learner_update_changes_weights_and_reports_finite_stats():
     assert stats["lr"] == 1e-4 and stats["epochs"] == 2 and learner.updates == 1
 
 
+def test_distillation_moves_the_policy_toward_the_teacher_and_is_zero_when_disabled():
+    from dataclasses import replace
+
+    fragment = tiny_batch(seed=3)
+    teacher = torch.full_like(fragment["actions"], 2)  # a teacher that always picks action 2
+    batch = RolloutBatch.from_time_major(**fragment, teacher_actions=teacher)
+    probe = tiny_obs(64)
+
+    def teacher_probability(model):
+        with torch.no_grad():
+            return torch.softmax(model(probe)[0], dim=-1)[:, 2].mean().item()
+
+    # Weight 0: exactly the update without a teacher (the term only adds statistics).
+    plain, labelled = make_learner(), make_learner()
+    plain.update(replace(batch, teacher_actions=None))
+    stats = labelled.update(batch, distill_weight=0.0)
+    assert torch.equal(flat_params(plain.model), flat_params(labelled.model))
+    assert stats["distill_loss"] > 0 and 0 < stats["teacher_prob"] < 1
+
+    # Weight 1 on a fixed batch: the policy's probability of the teacher's action rises, its CE falls.
+    learner = make_learner(lr=1e-2)
+    before = teacher_probability(learner.model)
+    first = learner.update(batch, distill_weight=1.0)
+    for _ in range(5):
+        last = learner.update(batch, distill_weight=1.0)
+    assert teacher_probability(learner.model) > before + 0.2
+    assert last["distill_loss"] < first["distill_loss"] and last["teacher_prob"] > first["teacher_prob"]
+
+
 def test_learner_update_is_reproducible_and_depends_on_its_seed():
     batch = RolloutBatch.from_time_major(**tiny_batch())
     a, b, c = make_learner(), make_learner(), make_learner(learner_seed=1)

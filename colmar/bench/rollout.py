@@ -1,6 +1,8 @@
-"""`colmar bench rollout`: collection throughput for 1 and 2 rollout workers in one run,
-learner update time, and object-store memory after 5 and after N iterations (a leak check
-of broadcast weights and fragments)."""
+"""`colmar bench rollout`: collection throughput for 1 and 2 rollout workers in one run, next to the
+env-only rate measured in the same run (same scenes, team, sensor and episode length, random actions,
+no policy, one core), where each worker's time goes per agent-step (colmar.stages), the learner
+update time, and object-store memory after 5 and after N iterations (a leak check of broadcast
+weights and fragments)."""
 
 from __future__ import annotations
 
@@ -12,14 +14,41 @@ import numpy as np
 from colmar.bench.common import machine_description, report
 from colmar.errors import ColmarError
 
-WARMUP_ITERATIONS = 2  # scene loading and first-cast allocations
+WARMUP_ITERATIONS = 2  # first-cast allocations, the first visit of each scene
 
 
 def object_store_mb() -> float:
-    from ray._private.internal_api import memory_summary
+    """Plasma memory in use on the Ray this process is connected to (named by address: another Ray on the
+    machine, e.g. someone's `ray start`, must not make the call ambiguous)."""
+    import ray
+    from ray._private.internal_api import memory_summary  # Ray has no public API for the plasma total
 
-    match = re.search(r"Plasma memory usage (\d+) MiB", memory_summary(stats_only=True))
+    address = ray.get_runtime_context().gcs_address
+    match = re.search(r"Plasma memory usage (\d+) MiB", memory_summary(address=address, stats_only=True))
     return float(match[1]) if match else 0.0
+
+
+def env_only_rate(config, agent_steps: int, seed: int = 12345) -> float:
+    """Agent-steps/s of the training envs alone, in this process on one thread: `train.slots_per_worker`
+    slots, random actions, episodes reset in the same step as in a worker; after one warm-up episode."""
+    from colmar.env import ReconstructionEnv
+    from colmar.env.batched import BatchedEnvs
+    from colmar.scenes.spec import parse_scene_specs
+
+    sources = parse_scene_specs(config.scenes.train)
+    envs = BatchedEnvs([ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)],
+                       base_seed=seed)
+    rng = np.random.default_rng(seed)
+    n_actions = envs.envs[0].action_space(envs.agents[0]).n
+    width = envs.num_slots * envs.num_agents
+    envs.reset()
+    for _ in range(config.env.budget):  # every slot has reset once: first-visit costs are paid
+        envs.step(rng.integers(n_actions, size=width))
+    steps = max(1, agent_steps // width)
+    started = time.perf_counter()
+    for _ in range(steps):
+        envs.step(rng.integers(n_actions, size=width))
+    return steps * width / (time.perf_counter() - started)
 
 
 def run_rollout_benchmark(args) -> int:
@@ -27,9 +56,13 @@ def run_rollout_benchmark(args) -> int:
     import torch
 
     from cluster.runtime import RayWorkerPool
+    from colmar.bench.common import limit_threads
     from colmar.config import load_config
     from colmar.ray_session import connect
     from colmar.rl import Learner
+    from colmar.scenes.prepare import prepare_scenes
+    from colmar.scenes.spec import parse_scene_specs
+    from colmar.stages import fragment_stage_ms
     from colmar.train.config import ExperimentConfig
     from colmar.train.rollouts import build_policy
     from colmar.train.trainer import batch_from_fragments
@@ -37,18 +70,19 @@ def run_rollout_benchmark(args) -> int:
     if args.iterations <= WARMUP_ITERATIONS:
         raise ColmarError(f"--iterations {args.iterations}: the first {WARMUP_ITERATIONS} are warm-up, "
                           f"measure at least {WARMUP_ITERATIONS + 1}")
-    torch.set_num_threads(1)
     overrides = [f"ppo.rollout_steps={args.steps}", f"train.slots_per_worker={args.slots}",
                  f"env.num_agents={args.agents}", "env.budget=64", "scenes.train=procedural-train:4", *args.overrides]
+    base_config = load_config(ExperimentConfig, None, overrides)
+    prepare_scenes(parse_scene_specs(base_config.scenes.train), base_config.env, workers=max(args.workers))
     connect(args.address, max(args.workers))
-    results, memory = {}, {}
+    results, memory, stages, transfer_ms = {}, {}, {}, {}
     update_seconds = []
     for count in args.workers:
         config = load_config(ExperimentConfig, None, [*overrides, f"train.workers={count}"])
         ppo = config.ppo
         learner = Learner(build_policy(config), ppo, "cpu", seed=0)
         pool = RayWorkerPool(config)
-        collect_times, steps = [], 0
+        collect_times, steps, measured, waits = [], 0, [], []
         for iteration in range(1, args.iterations + 1):
             pool.broadcast(learner.get_weights(), learner.updates)
             started = time.perf_counter()
@@ -59,24 +93,42 @@ def run_rollout_benchmark(args) -> int:
                 collect_times.append(elapsed)
                 steps += sum(f.agent_steps for f in collection.fragments)
                 update_seconds.append(stats["update_seconds"])
+                measured += collection.fragments
+                # What the trainer waits beyond the slowest worker's own collection: scheduling, transfer.
+                waits.append(elapsed - max(f.collect_seconds for f in collection.fragments))
             del collection
             if count == max(args.workers) and iteration in (5, args.iterations):
                 memory[iteration] = object_store_mb()
         results[count] = steps / sum(collect_times)
+        stages[count] = fragment_stage_ms(measured)
+        transfer_ms[count] = 1000.0 * sum(waits) / steps * count  # per agent-step of one worker
         pool.close()
     ray.shutdown()
-    base = min(args.workers)
-    speedup = results[max(args.workers)] / results[base]
+    # The env alone on one core, as many agent-steps as one worker collected (so as many resets).
+    limit_threads(1)
+    torch.set_num_threads(1)
+    per_worker = (args.iterations - WARMUP_ITERATIONS) * args.steps * args.slots * args.agents
+    env_only = env_only_rate(base_config, per_worker)
+
+    base, top = min(args.workers), max(args.workers)
+    speedup = results[top] / results[base]
+    stages_ms = {name: round(ms, 3) for name, ms in stages[base].items()}
+    stages_ms["transfer_and_wait"] = round(transfer_ms[base], 3)
     payload = {"env_steps_per_s": {str(k): round(v, 2) for k, v in results.items()},
                "speedup": round(speedup, 3), "learner_update_s": round(float(np.median(update_seconds)), 4),
+               "env_only_steps_per_s": round(env_only, 2), "worker_over_env": round(results[base] / env_only, 3),
+               "stages_ms": stages_ms,
                "object_store_mb_5": memory.get(5), f"object_store_mb_{args.iterations}": memory.get(args.iterations),
                "object_store_mb_50": memory.get(args.iterations) if args.iterations == 50 else None,
                "iterations": args.iterations, "steps": args.steps, "slots": args.slots, "agents": args.agents,
                **machine_description()}
     rows = [(f"{k} worker(s)", f"{v:8.1f} agent-steps/s (collection only)") for k, v in results.items()]
-    rows += [("speedup", f"{speedup:.2f}x ({max(args.workers)} over {base})"),
+    rows += [("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),
+             ("worker / env only", f"{results[base] / env_only:.2f} ({base} worker; target >= 0.85)"),
+             ("speedup", f"{speedup:.2f}x ({top} over {base}; target >= 1.85)"),
              ("learner update", f"{payload['learner_update_s'] * 1000:.0f} ms / iteration (median)"),
              ("object store", f"{memory.get(5)} MiB after 5, {memory.get(args.iterations)} MiB after "
-                              f"{args.iterations} iterations ({max(args.workers)} workers)")]
+                              f"{args.iterations} iterations ({top} workers)")]
+    rows += [(f"  {name}", f"{ms:6.2f} ms / agent-step ({base} worker)") for name, ms in stages_ms.items()]
     report("rollout benchmark", rows, payload, args.json)
     return 0

@@ -56,6 +56,7 @@ class BatchedEnvs:
         self.agents = envs[0].possible_agents
         self.base_seed, self.worker_index = base_seed, worker_index
         self.episode_counts = [0] * len(envs)
+        self.episode_seeds = [0] * len(envs)  # the seed of each slot's current episode
         self.reconstruction_metrics = reconstruction_metrics
         self.episode_returns = np.zeros((len(envs), len(self.agents)))
         self._last: list[dict] = [{}] * len(envs)
@@ -71,6 +72,7 @@ class BatchedEnvs:
     def _reset_slot(self, slot: int) -> dict:
         seed = episode_seed(self.base_seed, self.worker_index, slot, self.episode_counts[slot])
         self.episode_counts[slot] += 1
+        self.episode_seeds[slot] = seed
         self.episode_returns[slot] = 0.0
         observations, _ = self.envs[slot].reset(seed=seed)
         return observations

@@ -27,6 +27,7 @@ from colmar.mapping.tsdf import TSDFConfig, TSDFMap
 from colmar.metrics import CoverageTracker, observable_mask, reconstruction_metrics
 from colmar.scenes.scene import SceneParams
 from colmar.scenes.spec import SceneSource, parse_scene_specs
+from colmar.stages import stage
 
 REWARD_TERMS = ("coverage", "team", "stagnation", "collision", "crowding")
 
@@ -84,6 +85,10 @@ class ReconstructionEnv(ParallelEnv):
         self.scene, self.team_map, self.builder, self.coverage = self._scene_cache[source]
 
     def reset(self, seed: int | None = None, options: dict | None = None):
+        with stage("env.reset"):
+            return self._reset(seed, options)
+
+    def _reset(self, seed: int | None, options: dict | None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         options = options or {}
@@ -109,9 +114,11 @@ class ReconstructionEnv(ParallelEnv):
 
     def _sense_and_fuse(self):
         extrinsics = extrinsic_matrices(self.poses)
-        depths, rgbs = self.scene.renderer.render(self.camera, extrinsics)
+        with stage("env.render"):
+            depths, rgbs = self.scene.renderer.render(self.camera, extrinsics)
         fusion = self.team_map.fuse_step(depths, rgbs, self.camera, extrinsics)
-        self.coverage.update(depths, self.camera, extrinsics)
+        with stage("env.coverage"):
+            self.coverage.update(depths, self.camera, extrinsics)
         self.depths = depths
         return extrinsics, fusion
 
@@ -122,32 +129,18 @@ class ReconstructionEnv(ParallelEnv):
         if missing:
             raise KeyError(f"no action for {', '.join(missing)}")
         action_array = np.array([int(actions[agent]) for agent in self.agents])
-        config, reward_config = self.config, self.config.reward
-        n_alive = len(self.agents)
-
+        config = self.config
         previous = self.poses
-        proposed = apply_primitives(previous, action_array, config.translation_step,
-                                    np.deg2rad(config.rotation_step_deg), np.deg2rad(config.max_pitch_deg))
-        blocked = resolve_moves(self.scene, previous[:, :3], proposed[:, :3], config.agent_radius)
-        self.poses = np.where(blocked[:, None], previous, proposed)
-        entered_new_cell = self.team_map.visits.visit(self.poses[:, :3]) & ~blocked
+        with stage("env.moves"):
+            proposed = apply_primitives(previous, action_array, config.translation_step,
+                                        np.deg2rad(config.rotation_step_deg), np.deg2rad(config.max_pitch_deg))
+            blocked = resolve_moves(self.scene, previous[:, :3], proposed[:, :3], config.agent_radius)
+            self.poses = np.where(blocked[:, None], previous, proposed)
+            entered_new_cell = self.team_map.visits.visit(self.poses[:, :3]) & ~blocked
 
         extrinsics, fusion = self._sense_and_fuse()
-        gained = rewards.gained_pixels(fusion.depth_before, fusion.depth_after, config.map.voxel_size)
-        cells = [self.team_map.occupancy.cells_hit(fusion.depth_after[i], self.camera, extrinsics[i], gained[i])
-                 for i in range(n_alive)]
-        self.position_history.append(self.poses[:, :3].copy())
-        terms = rewards.combine_terms(
-            rewards.unique_coverage_gain(rewards.local_coverage_gain(gained), entered_new_cell,
-                                         rewards.overlap_factors(cells), reward_config),
-            rewards.team_bonus(len(fusion.newly_occupied), n_alive, reward_config),
-            rewards.stagnation_penalty(
-                np.all(np.isclose(self.poses, previous), axis=1),
-                np.linalg.norm(self.position_history[-1] - self.position_history[0], axis=1),
-                gained.reshape(n_alive, -1).any(axis=1), IS_TRANSLATION[action_array], reward_config),
-            rewards.collision_penalty(blocked, reward_config),
-            rewards.crowding_penalty(self.poses[:, :3], reward_config),
-            reward_config)
+        with stage("env.reward"):
+            terms, gained = self._reward_terms(fusion, extrinsics, previous, blocked, entered_new_cell, action_array)
 
         self.step_count += 1
         self.blocked_moves += int(blocked.sum())
@@ -169,7 +162,31 @@ class ReconstructionEnv(ParallelEnv):
         return (observations, {a: float(terms["total"][i]) for i, a in enumerate(agents)},
                 {a: bool(terminated) for a in agents}, {a: bool(truncated) for a in agents}, infos)
 
+    def _reward_terms(self, fusion, extrinsics, previous, blocked, entered_new_cell, action_array):
+        """The reward terms of DESIGN.md (and the gained-pixel masks they start from) for this step."""
+        config, reward_config, n_alive = self.config, self.config.reward, len(self.agents)
+        gained = rewards.gained_pixels(fusion.depth_before, fusion.depth_after, config.map.voxel_size)
+        cells = [self.team_map.occupancy.cells_hit(fusion.depth_after[i], self.camera, extrinsics[i], gained[i])
+                 for i in range(n_alive)]
+        self.position_history.append(self.poses[:, :3].copy())
+        terms = rewards.combine_terms(
+            rewards.unique_coverage_gain(rewards.local_coverage_gain(gained), entered_new_cell,
+                                         rewards.overlap_factors(cells), reward_config),
+            rewards.team_bonus(len(fusion.newly_occupied), n_alive, reward_config),
+            rewards.stagnation_penalty(
+                np.all(np.isclose(self.poses, previous), axis=1),
+                np.linalg.norm(self.position_history[-1] - self.position_history[0], axis=1),
+                gained.reshape(n_alive, -1).any(axis=1), IS_TRANSLATION[action_array], reward_config),
+            rewards.collision_penalty(blocked, reward_config),
+            rewards.crowding_penalty(self.poses[:, :3], reward_config),
+            reward_config)
+        return terms, gained
+
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
+        with stage("env.observations"):
+            return self._build_observations()
+
+    def _build_observations(self) -> dict[str, dict[str, np.ndarray]]:
         spatial = self.builder.spatial(self.depths, self.team_map.top_down(), self.team_map.visited_on_grid(),
                                        self.poses)
         history = np.stack(self.pose_history, axis=1)  # (N, H, 7), oldest first

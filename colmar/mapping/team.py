@@ -15,6 +15,7 @@ import numpy as np
 from colmar.geometry import PinholeCamera
 from colmar.mapping.occupancy import OccupancyGrid, VisitMap, frontier_ratio, top_down, updated_frontier
 from colmar.mapping.tsdf import TSDFConfig, TSDFMap
+from colmar.stages import stage
 
 
 @dataclass
@@ -43,16 +44,19 @@ class TeamMap:
 
     def fuse_step(self, depths: np.ndarray, rgbs: np.ndarray, camera: PinholeCamera,
                   extrinsics: np.ndarray) -> FusionResult:
-        frames = [self.tsdf.frame(depth, camera, extrinsic) for depth, extrinsic in zip(depths, extrinsics)]
-        before = self._rendered_depths(camera, extrinsics, frames)
-        for frame, rgb in zip(frames, rgbs):
-            self.tsdf.integrate_frame(frame, rgb, camera)
-        after = self._rendered_depths(camera, extrinsics, frames)
-        state_before = self.occupancy.state.copy()
-        newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
-        changed = np.flatnonzero(state_before != self.occupancy.state)
-        self.frontier = updated_frontier(self.frontier, self.occupancy.state, self.scene.flight_mask, changed,
-                                         self.min_frontier_cluster)
+        with stage("env.tsdf"):
+            frames = [self.tsdf.frame(depth, camera, extrinsic) for depth, extrinsic in zip(depths, extrinsics)]
+            before = self._rendered_depths(camera, extrinsics, frames)
+            for frame, rgb in zip(frames, rgbs):
+                self.tsdf.integrate_frame(frame, rgb, camera)
+            after = self._rendered_depths(camera, extrinsics, frames)
+        with stage("env.occupancy"):
+            state_before = self.occupancy.state.copy()
+            newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
+        with stage("env.frontier"):
+            changed = np.flatnonzero(state_before != self.occupancy.state)
+            self.frontier = updated_frontier(self.frontier, self.occupancy.state, self.scene.flight_mask, changed,
+                                             self.min_frontier_cluster)
         return FusionResult(before, after, newly_occupied)
 
     def _rendered_depths(self, camera: PinholeCamera, extrinsics: np.ndarray, frames) -> np.ndarray:

@@ -197,6 +197,12 @@ def ppo_loss(
     return loss, {key: value.detach() for key, value in stats.items()}
 
 
+def distillation_loss(teacher_logprobs: Tensor) -> Tensor:
+    """Kickstarting's term, CE(pi(.|o), a_teacher) = mean(-log pi(a_teacher | o)) over (M,) log-probabilities
+    of the teacher's actions under the current policy (Schmitt et al. 2018, with a one-hot teacher)."""
+    return -teacher_logprobs.mean()
+
+
 def explained_variance(values: Tensor, returns: Tensor) -> float:
     """1 - Var(R - V) / Var(R): 1 is a perfect critic, 0 no better than a constant; nan if Var(R) = 0."""
     var_returns = returns.var()
@@ -234,7 +240,8 @@ class ActorCritic(Protocol):
 
     - forward(obs) -> (logits (M, A), values (M,)): acting, used by the rollout side.
     - evaluate(obs, actions (M,)) -> (logprobs (M,), entropy (M,), values (M,)) of the given actions
-      under the current parameters, with gradients: the Learner's only call.
+      under the current parameters, with gradients: the Learner's only call. With a teacher the
+      actions are (2, M), the behaviour's and the teacher's, and logprobs is (2, M): one forward.
     Values are (M,), not (M, 1).
     """
 
@@ -253,12 +260,17 @@ class RolloutBatch:
     values: Tensor  # V_old(s) at collection time
     advantages: Tensor
     returns: Tensor
+    teacher_actions: Tensor | None = None  # a_teacher per row, for the distillation term (None: no teacher)
 
     def __post_init__(self) -> None:
         size = _leading_dim(self.obs)
-        for name in ("actions", "logprobs", "values", "advantages", "returns"):
+        for name in self._row_fields():
             if getattr(self, name).shape[0] != size:
                 raise ValueError(f"{name} has {getattr(self, name).shape[0]} rows, obs has {size}")
+
+    def _row_fields(self) -> tuple[str, ...]:
+        names = ("actions", "logprobs", "values", "advantages", "returns")
+        return names if self.teacher_actions is None else (*names, "teacher_actions")
 
     def __len__(self) -> int:
         return self.actions.shape[0]
@@ -266,8 +278,7 @@ class RolloutBatch:
     def minibatch(self, idx: Tensor, device: str | torch.device) -> RolloutBatch:
         """Rows `idx`, moved to `device`."""
         return RolloutBatch(to_device(index_batch(self.obs, idx), device),
-                            *(getattr(self, name)[idx].to(device)
-                              for name in ("actions", "logprobs", "values", "advantages", "returns")))
+                            **{name: getattr(self, name)[idx].to(device) for name in self._row_fields()})
 
     @classmethod
     def from_time_major(
@@ -283,13 +294,14 @@ class RolloutBatch:
         last_values: Tensor,
         gamma: float,
         lam: float,
+        teacher_actions: Tensor | None = None,
     ) -> RolloutBatch:
         """Run `compute_gae` on a (T, B, ...) fragment (see it for the semantics) and flatten to T*B rows."""
         advantages, returns = compute_gae(rewards, values, terminated, truncated, bootstrap_values, last_values,
                                           gamma, lam)
         flat = flatten_time_batch
         return cls(flat(obs), flat(actions), flat(logprobs).float(), flat(values).float(), flat(advantages),
-                   flat(returns))
+                   flat(returns), None if teacher_actions is None else flat(teacher_actions))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -323,9 +335,11 @@ class Learner:
             return self.config.lr
         return self.config.lr * max(0.0, 1.0 - self.updates / self.total_updates)
 
-    def update(self, batch: RolloutBatch) -> dict[str, float]:
+    def update(self, batch: RolloutBatch, distill_weight: float = 0.0) -> dict[str, float]:
         """`update_epochs` passes of shuffled minibatches over `batch`; returns stats averaged over minibatches.
 
+        With `batch.teacher_actions` the loss adds distill_weight * distillation_loss, and the stats add
+        distill_loss and teacher_prob (the mean probability the policy gives the teacher's action).
         Keys: policy_loss, value_loss, entropy, approx_kl, clip_fraction, grad_norm (before clipping),
         explained_variance (of the batch's rollout values), lr, epochs (run, < update_epochs after a
         target_kl stop), update_seconds.
@@ -346,10 +360,19 @@ class Learner:
             # tensor_split keeps every row even when M is not divisible (sizes differ by at most 1).
             for idx in torch.tensor_split(permutation, cfg.num_minibatches):
                 mb = batch.minibatch(idx, self.device)
-                new_logprobs, entropy, new_values = self.model.evaluate(mb.obs, mb.actions)
+                if mb.teacher_actions is None:
+                    new_logprobs, entropy, new_values = self.model.evaluate(mb.obs, mb.actions)
+                else:  # one forward for the behaviour's and the teacher's actions
+                    both, entropy, new_values = self.model.evaluate(mb.obs, torch.stack([mb.actions, mb.teacher_actions]))
+                    new_logprobs, teacher_logprobs = both
                 loss, stats = ppo_loss(new_logprobs, mb.logprobs, mb.advantages, new_values, mb.returns, entropy,
                                        cfg.clip_coef, cfg.vf_coef, cfg.ent_coef, old_values=mb.values,
                                        clip_vloss=cfg.clip_vloss, normalize_advantages=cfg.normalize_advantages)
+                if mb.teacher_actions is not None:
+                    distill = distillation_loss(teacher_logprobs)
+                    loss = loss + distill_weight * distill
+                    stats["distill_loss"] = distill.detach()
+                    stats["teacher_prob"] = teacher_logprobs.detach().exp().mean()
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 stats["grad_norm"] = torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)

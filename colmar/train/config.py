@@ -30,6 +30,36 @@ class TrainConfig:
     on_worker_failure: str = option("drop", "a dead worker's fragment is dropped or re-collected",
                                     choices=("drop", "recollect"))
     eval_every: int = option(0, "submit an evaluation job every N iterations (0: never)", low=0)
+    mode: str = option("sync", "sync: workers wait while the learner updates (the paper's synchronized PPO); "
+                               "async: workers collect on with the last weights during the update (IMPALA-style), "
+                               "the PPO ratio against the behaviour log-probs corrects the lag",
+                       choices=("sync", "async"))
+    max_policy_lag: int = option(1, "async: fragments collected more than this many updates ago are dropped "
+                                    "(and counted in stale_fragments)", low=0)
+
+
+TEACHERS = ("none", "frontier", "greedy", "oracle")
+
+
+@dataclass(frozen=True)
+class TeacherConfig:
+    """Kickstarting (Schmitt et al. 2018): the rollout workers run a privileged teacher read-only on the same
+    env state, and the learner adds weight * CE(pi(.|o), a_teacher) to the PPO loss, annealed to 0."""
+
+    method: str = option("none", "teacher that labels every agent-step: none (pure PPO, the paper's setting), "
+                                 "frontier, greedy (map-only heuristics) or oracle (reads the GT mesh; ~50 ms "
+                                 "per agent-step)", choices=TEACHERS)
+    weight: float = option(1.0, "distillation weight at iteration 0", low=0.0)
+    anneal_iterations: int = option(200, "the weight falls linearly to 0 over this many iterations (0: constant)",
+                                    low=0)
+
+    def weight_at(self, iteration: int) -> float:
+        """The distillation weight of the update that follows `iteration` completed ones."""
+        if self.method == "none":
+            return 0.0
+        if not self.anneal_iterations:
+            return self.weight
+        return self.weight * max(0.0, 1.0 - iteration / self.anneal_iterations)
 
 
 @dataclass(frozen=True)
@@ -63,6 +93,8 @@ class ExperimentConfig:
     policy: PolicyConfig = section(PolicyConfig, "the shared actor-critic network")
     ppo: PPOConfig = section(PPOConfig, "PPO hyperparameters (paper defaults)")
     train: TrainConfig = section(TrainConfig, "the training loop and runtime")
+    teacher: TeacherConfig = section(TeacherConfig, "a privileged teacher whose actions the policy is distilled "
+                                                    "toward early in training (none: pure PPO)")
     evaluation: EvaluationConfig = section(EvaluationConfig, "the jobs the trainer submits to the evaluation "
                                                              "service every train.eval_every iterations")
     tracking: TrackingConfig = section(TrackingConfig, "Weights & Biases")

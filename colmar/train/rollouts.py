@@ -21,6 +21,7 @@ from colmar.env.reconstruction import REWARD_TERMS
 from colmar.errors import ConfigError
 from colmar.policy import ColmarPolicy
 from colmar.scenes.spec import parse_scene_specs
+from colmar.stages import CLOCK, stage
 from colmar.train.config import ExperimentConfig
 
 
@@ -65,6 +66,8 @@ class Fragment:
     worker_index: int
     collect_seconds: float
     episodes: list[dict] = field(default_factory=list)
+    teacher_actions: np.ndarray | None = None  # (T, B) int64: the teacher's action at each agent-step (teacher.method)
+    stage_seconds: dict[str, float] = field(default_factory=dict)  # exclusive seconds per stage (colmar.stages)
 
     @property
     def agent_steps(self) -> int:
@@ -82,17 +85,33 @@ class RolloutCollector:
         self.policy_version = -1
         self.generator = torch.Generator().manual_seed(config.train.seed * 1_000_003 + worker_index)
         self.observations = self.envs.reset()
+        self.teachers = None
+        if config.teacher.method != "none":
+            from colmar.baselines import make_policy
+
+            self.teachers = [make_policy(config.teacher.method) for _ in envs]
+            for slot, teacher in enumerate(self.teachers):
+                teacher.reset(envs[slot], self.envs.episode_seeds[slot])
+
+    def _teacher_actions(self) -> np.ndarray:
+        """(S*N,) what each slot's teacher would do in the env's current state (it reads, never steps, the env)."""
+        agents = self.envs.agents
+        with stage("teacher"):
+            return np.array([teacher.act(env, None)[agent] for teacher, env in zip(self.teachers, self.envs.envs)
+                             for agent in agents], dtype=np.int64)
 
     def set_weights(self, weights: dict[str, torch.Tensor], version: int) -> None:
         self.model.load_state_dict(weights)
         self.policy_version = version
 
     def _act(self, observations: dict[str, np.ndarray]):
-        actions, logprobs, values = self.model.act(decode_observations(observations), self.generator)
-        return actions.numpy(), logprobs.numpy(), values.numpy()
+        with stage("policy"):
+            actions, logprobs, values = self.model.act(decode_observations(observations), self.generator)
+            return actions.numpy(), logprobs.numpy(), values.numpy()
 
     def collect(self, steps: int) -> Fragment:
         started = time.perf_counter()
+        CLOCK.take()  # stages since the last fragment (e.g. the stagger steps of the first reset) are not its own
         slots, agents = self.envs.num_slots, self.envs.num_agents
         width = slots * agents
         stored = {key: [] for key in self.observations}
@@ -103,12 +122,19 @@ class RolloutCollector:
         truncated = np.zeros((steps, width), bool)
         terms = np.zeros((steps, width, len(REWARD_TERMS)), np.float32)
         coverage, frontier = np.zeros((steps, slots)), np.zeros((steps, slots))
+        teacher_actions = np.zeros((steps, width), np.int64) if self.teachers else None
         episodes: list[dict] = []
         for t in range(steps):
-            for key, value in self.observations.items():
-                stored[key].append(encode_spatial(value) if key == "spatial" else value.astype(np.float32))
+            with stage("pack"):
+                for key, value in self.observations.items():
+                    stored[key].append(encode_spatial(value) if key == "spatial" else value.astype(np.float32))
             actions[t], arrays["logprobs"][t], arrays["values"][t] = self._act(self.observations)
+            if self.teachers:
+                teacher_actions[t] = self._teacher_actions()
             result = self.envs.step(actions[t].reshape(slots, agents))
+            if self.teachers:
+                for slot in result.final_observations:  # that slot reset in this step: a new episode for its teacher
+                    self.teachers[slot].reset(self.envs.envs[slot], self.envs.episode_seeds[slot])
             arrays["rewards"][t] = result.rewards.reshape(-1)
             terminated[t], truncated[t] = result.terminated.reshape(-1), result.truncated.reshape(-1)
             terms[t] = result.reward_terms.reshape(width, -1)
@@ -122,10 +148,13 @@ class RolloutCollector:
             episodes.extend(result.finished_episodes)
             self.observations = result.observations
         _, _, last_values = self._act(self.observations)
+        with stage("pack"):
+            observations = {key: np.stack(values) for key, values in stored.items()}
         return Fragment(
-            observations={key: np.stack(values) for key, values in stored.items()}, actions=actions,
+            observations=observations, actions=actions,
             logprobs=arrays["logprobs"], values=arrays["values"], rewards=arrays["rewards"], reward_terms=terms,
             terminated=terminated, truncated=truncated, bootstrap_values=arrays["bootstrap_values"],
             last_values=last_values.astype(np.float32), coverage=coverage, frontier_ratio=frontier,
             policy_version=self.policy_version, worker_index=self.worker_index,
-            collect_seconds=time.perf_counter() - started, episodes=episodes)
+            collect_seconds=time.perf_counter() - started, episodes=episodes, teacher_actions=teacher_actions,
+            stage_seconds=CLOCK.take())

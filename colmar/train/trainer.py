@@ -31,6 +31,7 @@ from colmar.config import save_config, to_dict
 from colmar.env.reconstruction import REWARD_TERMS
 from colmar.errors import ColmarError
 from colmar.rl import Learner, PPOConfig, RolloutBatch
+from colmar.stages import fragment_stage_ms
 from colmar.train import checkpoint as ckpt
 from colmar.train.config import ExperimentConfig
 from colmar.train.rollouts import Fragment, RolloutCollector, build_policy
@@ -43,12 +44,18 @@ EPISODE_WINDOW = 20  # episode statistics are running means over the last 20 fin
 class Collection:
     fragments: list[Fragment]
     events: list[dict] = field(default_factory=list)  # e.g. {"event": "worker_failed", "worker": 1, ...}
+    stale: int = 0  # fragments dropped for being older than the lag bound (async mode)
 
 
 class WorkerPool(Protocol):
     def broadcast(self, weights: dict[str, torch.Tensor], version: int) -> None: ...
 
-    def collect(self, steps: int, version: int) -> Collection: ...
+    def collect(self, steps: int, version: int) -> Collection:
+        """Sync mode: one fragment from every worker, collected with the broadcast weights."""
+
+    def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
+        """Async mode: the first `count` fragments of policy version >= oldest_version to arrive; every worker
+        that delivers starts its next fragment at once with the latest broadcast weights."""
 
     def close(self) -> None: ...
 
@@ -64,6 +71,9 @@ class LocalWorkers:
 
     def collect(self, steps: int, version: int) -> Collection:
         return Collection([self.collector.collect(steps)])
+
+    def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
+        return Collection([self.collector.collect(steps) for _ in range(count)])  # one process: never stale
 
     def close(self) -> None:
         pass
@@ -84,9 +94,10 @@ def batch_from_fragments(fragments: list[Fragment], ppo: PPOConfig) -> RolloutBa
     observations = {key: torch.from_numpy(np.concatenate([f.observations[key] for f in fragments], axis=1))
                     for key in fragments[0].observations}
     last_values = torch.from_numpy(np.concatenate([f.last_values for f in fragments]))
+    teacher_actions = cat("teacher_actions") if fragments[0].teacher_actions is not None else None
     return RolloutBatch.from_time_major(observations, cat("actions"), cat("logprobs"), cat("values"), cat("rewards"),
                                         cat("terminated"), cat("truncated"), cat("bootstrap_values"), last_values,
-                                        ppo.gamma, ppo.gae_lambda)
+                                        ppo.gamma, ppo.gae_lambda, teacher_actions)
 
 
 def _mean(values) -> float | None:
@@ -161,26 +172,42 @@ class Trainer:
             **stats,
             "env_steps_per_s": steps / collect_seconds if collect_seconds > 0 else 0.0,
             "collect_seconds": collect_seconds, "iteration_seconds": iteration_seconds,
-            "fragments": len(fragments), "stale_fragments": stale,
+            "fragments": len(fragments), "stale_fragments": stale, "time": time.time(),
         }
         for fragment in fragments:
             metrics[f"worker_{fragment.worker_index}_env_steps_per_s"] = fragment.agent_steps / fragment.collect_seconds
+        metrics.update({f"stage_ms/{name}": ms for name, ms in fragment_stage_ms(fragments).items()})
         if collection.events:
             metrics["events"] = collection.events
         return metrics
+
+    def _collect(self, version: int) -> Collection:
+        """This iteration's fragments: in sync mode all collected with `version`, in async mode none older
+        than train.max_policy_lag updates."""
+        train = self.config.train
+        if train.mode == "async":
+            return self.pool.gather(self.ppo.rollout_steps, max(1, train.workers), version - train.max_policy_lag)
+        collection = self.pool.collect(self.ppo.rollout_steps, version)
+        fresh = [f for f in collection.fragments if f.policy_version == version]
+        collection.stale += len(collection.fragments) - len(fresh)
+        collection.fragments = fresh
+        return collection
 
     def _iterate(self) -> dict:
         started = time.perf_counter()
         version = self.learner.updates
         self.pool.broadcast(self.learner.get_weights(), version)
-        collection = self.pool.collect(self.ppo.rollout_steps, version)
+        collection = self._collect(version)
         collect_seconds = time.perf_counter() - started
-        fresh = [f for f in collection.fragments if f.policy_version == version]
-        stale = len(collection.fragments) - len(fresh)
+        fresh, stale = collection.fragments, collection.stale
         if not fresh:
             raise ColmarError(f"iteration {self.iteration + 1}: no fragment collected with policy version {version}")
-        collection.fragments = fresh
-        stats = self.learner.update(batch_from_fragments(fresh, self.ppo))
+        distill_weight = self.config.teacher.weight_at(self.iteration)
+        stats = self.learner.update(batch_from_fragments(fresh, self.ppo), distill_weight)
+        if self.config.teacher.method != "none":
+            stats["distill_weight"] = distill_weight
+        lags = [version - f.policy_version for f in fresh]
+        stats.update(policy_lag_mean=float(np.mean(lags)), policy_lag_max=int(max(lags)))
         self.iteration += 1
         self.env_steps += sum(f.agent_steps for f in fresh)
         return self._summarise(collection, stats, collect_seconds, time.perf_counter() - started, stale)
