@@ -32,6 +32,29 @@ from colmar.stages import stage
 REWARD_TERMS = ("coverage", "team", "stagnation", "collision", "crowding")
 
 
+# What depends only on (scene, env config), shared by every env of the process: the scene (mesh, ray-casting
+# scene, flight volume, GT samples), its observation builder and a coverage tracker whose GT buckets and
+# observable set each env's episode copy reads. Each env keeps its own maps and seen-state (`_scene_cache`).
+_SHARED_SCENE_STATE: OrderedDict = OrderedDict()
+
+
+def _trim(cache: OrderedDict, size: int) -> None:
+    while len(cache) > size:
+        cache.popitem(last=False)
+
+
+def _shared_scene_state(source: SceneSource, config: EnvConfig, params: SceneParams, camera: PinholeCamera):
+    key = (source, config)
+    if key in _SHARED_SCENE_STATE:
+        _SHARED_SCENE_STATE.move_to_end(key)
+    else:
+        scene = source.load(params)
+        _SHARED_SCENE_STATE[key] = (scene, ObservationBuilder(scene.grid, scene.bounds, config),
+                                    CoverageTracker(scene.gt_points, observable=observable_mask(scene, camera)))
+        _trim(_SHARED_SCENE_STATE, config.scenes_in_memory)
+    return _SHARED_SCENE_STATE[key]
+
+
 def camera_of(config: EnvConfig) -> PinholeCamera:
     sensor = config.sensor
     return PinholeCamera(sensor.width, sensor.height, sensor.hfov_deg, sensor.max_range)
@@ -72,16 +95,13 @@ class ReconstructionEnv(ParallelEnv):
         if source in self._scene_cache:
             self._scene_cache.move_to_end(source)
         else:
-            scene = source.load(self.scene_params)
+            scene, builder, coverage = _shared_scene_state(source, self.config, self.scene_params, self.camera)
             if self._tsdf is None:
                 self._tsdf = TSDFMap(self.tsdf_config)
             team_map = TeamMap(scene, self.tsdf_config, self.config.map.visit_cell_size,
                                self.config.map.min_frontier_cluster, tsdf=self._tsdf)
-            builder = ObservationBuilder(scene.grid, scene.bounds, self.config)
-            coverage = CoverageTracker(scene.gt_points, observable=observable_mask(scene, self.camera))
-            self._scene_cache[source] = (scene, team_map, builder, coverage)
-            while len(self._scene_cache) > self.config.scenes_in_memory:
-                self._scene_cache.popitem(last=False)
+            self._scene_cache[source] = (scene, team_map, builder, coverage.episode_copy())
+            _trim(self._scene_cache, self.config.scenes_in_memory)
         self.scene, self.team_map, self.builder, self.coverage = self._scene_cache[source]
 
     def reset(self, seed: int | None = None, options: dict | None = None):

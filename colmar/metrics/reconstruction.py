@@ -15,6 +15,7 @@ which is the pixel whose ray is K^-1 [u + 0.5, v + 0.5, 1] (PinholeCamera.pixel_
 
 from __future__ import annotations
 
+import copy
 import hashlib
 from typing import Sequence
 
@@ -75,6 +76,13 @@ class CoverageTracker:
         self._all_points_h = np.ones((4, count), dtype=np.float32)  # homogeneous (4, M), bucket by bucket
         self._all_points_h[:3] = sorted_points.T
         self.reset()
+
+    def episode_copy(self) -> "CoverageTracker":
+        """A tracker of its own seen-state that shares this one's GT samples, buckets and observable set
+        (which nothing writes to), reset."""
+        twin = copy.copy(self)
+        twin.reset()
+        return twin
 
     def reset(self) -> None:
         """Forget everything seen (start of an episode)."""
