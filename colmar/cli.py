@@ -51,8 +51,9 @@ def _add_scene_flags(parser: argparse.ArgumentParser, positional: bool = False) 
 def _add_protocol_flags(parser: argparse.ArgumentParser) -> None:
     """The evaluation protocol's flags, shared by `colmar evaluate` and `colmar service submit`."""
     parser.add_argument("--methods", default="random,greedy,frontier",
-                        help="comma list of random, greedy, frontier, oracle (reference, GT access), "
-                             "ckpt:PATH[@label] (default: random,greedy,frontier). A checkpoint runs with the "
+                        help="comma list of random, greedy, frontier, oracle (reference, GT access), colmar (the shipped "
+                             "trained policy), ckpt:PATH[@label] (default: random,greedy,frontier). colmar runs "
+                             "with the inputs it was trained with. A checkpoint runs with the "
                              "inputs it was trained with (observation.*, sensor.width/height, stay_action): "
                              "give them as overrides where they differ from the defaults (e.g. the demo's "
                              "configs/local.yaml trains at 48x48; the error lists them)")
@@ -149,6 +150,14 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("overrides", nargs="*", metavar="key.path=value")
     train.set_defaults(handler=_train)
 
+    export = commands.add_parser(
+        "export-policy", help="write a training checkpoint's model and config as a policy file (what ships as colmar)",
+        epilog="example:\n  colmar export-policy runs/colmar --out colmar/policy/pretrained/colmar.pt",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    export.add_argument("checkpoint", help="a checkpoint .pt file, or a run directory (its latest checkpoint)")
+    export.add_argument("--out", required=True, help="the policy file to write")
+    export.set_defaults(handler=_export_policy)
+
     config = commands.add_parser("config", help="every experiment-config key with its value and meaning",
                                  description="Prints every key of the experiment config (as `colmar train` takes it) "
                                              "with its value, bounds and meaning; with --config and overrides, "
@@ -174,7 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
                "  colmar rollout --method greedy --scene ../shared/scenes/living-room.ply --up-axis y "
                "--figures /tmp/figs")
     rollout.add_argument("--method", default="random",
-                         help="random (default), greedy, frontier, oracle (a reference with GT access) or ckpt:PATH[@label]")
+                         help="random (default), greedy, frontier, oracle (a reference with GT access), colmar (the shipped "
+                              "trained policy, run with the inputs it was trained with) or ckpt:PATH[@label]")
     _add_scene_flags(rollout)
     rollout.add_argument("--agents", type=int, default=2, help="team size N (default 2)")
     rollout.add_argument("--budget", type=int, default=100, help="steps per agent T (default 100)")
@@ -224,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     rollout_bench.add_argument("--slots", type=int, default=2, help="scene slots per worker (default 2)")
     rollout_bench.add_argument("--agents", type=int, default=2)
     rollout_bench.add_argument("--address", default=None, help="Ray address (default: local)")
+    rollout_bench.add_argument("--figure", default=None, metavar="PNG", help="draw where an agent-step's time goes")
+    rollout_bench.add_argument("--before", default=None, metavar="JSON",
+                               help="with --figure: a JSON object {label, stages_ms} of an earlier run, drawn beside")
     rollout_bench.add_argument("--json", action="store_true")
     rollout_bench.add_argument("overrides", nargs="*", metavar="key.path=value")
     rollout_bench.set_defaults(handler=_bench_rollout)
@@ -459,6 +472,14 @@ def _plot(args) -> int:
     from colmar.plots import plot_training
 
     print(f"wrote {plot_training(args.run_dir, args.out)}")
+    return 0
+
+
+def _export_policy(args) -> int:
+    from colmar.policy.pretrained import export_policy
+
+    out = export_policy(args.checkpoint, args.out)
+    print(f"{out}: {out.stat().st_size / 1e6:.2f} MB")
     return 0
 
 

@@ -86,6 +86,8 @@ def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, pr
     from colmar.eval.figures import EpisodeMaps, plot_episode_maps
 
     policy = make_policy(method)
+    if hasattr(policy, "env_config_for"):  # a learned policy may run with the inputs it was trained with
+        config = policy.env_config_for(config)
     env = ReconstructionEnv(scenes, config)
     observations, _ = env.reset(seed=seed, options={"scene_index": 0})
     recorder = EpisodeRecorder(env) if save_episode else None

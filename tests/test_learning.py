@@ -54,3 +54,21 @@ def test_trained_policy_beats_untrained_within_20k_agent_steps(tmp_path):
     margin = 3 * np.hypot(standard_error(before_reward), standard_error(after_reward))
     assert after_reward.mean() >= before_reward.mean() + margin, (before_reward, after_reward)
     assert after_coverage.mean() >= before_coverage.mean() + 3.0, (before_coverage, after_coverage)
+
+
+@pytest.mark.timeout(1500)
+def test_teacher_assisted_run_beats_the_untrained_policy(tmp_path):
+    # The greedy teacher (map information gain) on the same 40 updates; its weight stays 1 throughout.
+    config = load_config(ExperimentConfig, CONFIG, [*OVERRIDES, "teacher.method=greedy",
+                                                    "teacher.anneal_iterations=0"])
+    trainer = Trainer(config, tmp_path / "run")
+    untrained = CheckpointPolicy(str(trainer._save_checkpoint()), "untrained")
+    rows = trainer.run(show_progress=False)
+    trained = CheckpointPolicy(str(trainer.run_dir / "checkpoints" / f"ckpt_{trainer.iteration:06d}.pt"), "trained")
+    # The policy moved toward the teacher: the probability it gives the teacher's action rose.
+    assert np.mean([r["teacher_prob"] for r in rows[-5:]]) > np.mean([r["teacher_prob"] for r in rows[:3]]) + 0.05
+    assert all(r["distill_weight"] == 1.0 for r in rows)
+    torch.manual_seed(0)
+    _, before_coverage = evaluate(untrained, config)
+    _, after_coverage = evaluate(trained, config)
+    assert after_coverage.mean() >= before_coverage.mean() + 5.0, (before_coverage, after_coverage)

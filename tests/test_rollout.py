@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -339,3 +340,50 @@ def test_map_snapshots_are_taken_at_the_chosen_steps():
     assert len(maps.positions) == 13 and maps.snapshots[12].shape == env.scene.grid.shape[:2]
     # the map only learns: no column goes back to unknown
     assert ((maps.snapshots[3] != 0) <= (maps.snapshots[12] != 0)).all()
+
+
+def test_method_colmar_runs_the_shipped_policy_with_the_inputs_it_was_trained_with(capsys):
+    from colmar.policy.pretrained import pretrained_path
+
+    shipped = pretrained_path("colmar")
+    assert shipped.stat().st_size <= 5_000_000
+    # The caller's 32x32 sensor does not reach the policy: it runs with its trained inputs.
+    assert main(["rollout", "--method", "colmar", "--scene", "procedural:3:rooms=1", "--agents", "2", "--budget", "4",
+                 "--json", "sensor.width=32", "sensor.height=32"]) == 0
+    row = last_json_line(capsys.readouterr().out)
+    assert row["method"] == "colmar" and row["steps"] == 4 and row["coverage"] > 0
+
+
+@pytest.mark.shared
+def test_method_colmar_runs_on_a_shared_real_room(capsys):
+    room = shared_scene("bathroom.ply")
+    assert main(["rollout", "--method", "colmar", "--scene", str(room), "--up-axis", "y", "--agents", "2",
+                 "--budget", "3", "--json"]) == 0
+    assert last_json_line(capsys.readouterr().out)["coverage"] > 0
+
+
+def test_a_missing_shipped_policy_is_one_clear_error(tmp_path, monkeypatch, capsys):
+    from colmar.policy import pretrained
+
+    monkeypatch.setattr(pretrained, "PRETRAINED_DIR", tmp_path)
+    assert main(["rollout", "--method", "colmar", "--scene", "procedural:3:rooms=1", "--budget", "2"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.count("\n") == 0 and "missing from this install" in error and str(tmp_path) in error
+
+
+def test_export_policy_keeps_weights_and_config_only(tmp_path, capsys):
+    from colmar.baselines.learned import CheckpointPolicy
+
+    run = tmp_path / "run"
+    ci = Path(__file__).resolve().parents[1] / "configs" / "ci.yaml"
+    assert main(["train", "--config", str(ci), "--workers", "0", "--iterations", "2", "--run-dir", str(run),
+                 "--quiet", "tracking.wandb_mode=disabled"]) == 0
+    out = tmp_path / "policy.pt"
+    assert main(["export-policy", str(run), "--out", str(out)]) == 0
+    payload = torch.load(out, weights_only=True)
+    assert set(payload["learner"]) == {"model"} and payload["iteration"] == 2
+    full = torch.load(sorted((run / "checkpoints").glob("*.pt"))[-1], weights_only=True)
+    for key, value in full["learner"]["model"].items():
+        assert torch.equal(payload["learner"]["model"][key], value)
+    assert out.stat().st_size < sorted((run / "checkpoints").glob("*.pt"))[-1].stat().st_size
+    CheckpointPolicy(str(out), "exported")  # loads as a policy

@@ -3,7 +3,8 @@
 A policy maps the environment's current state to one primitive per live agent.
 Methods are named the same way everywhere: `random`, `greedy` (map information gain),
 `frontier` (coordinated frontier exploration) and `oracle` (greedy with GT access: a
-reference, not a baseline). Learned checkpoints (`ckpt:PATH[@label]`) are not wired in yet.
+reference, not a baseline). `colmar` is the shipped trained policy (colmar.policy.pretrained), and
+`ckpt:PATH[@label]` any training checkpoint.
 """
 
 from __future__ import annotations
@@ -53,7 +54,13 @@ def _oracle():
     return OraclePolicy()
 
 
-METHODS = {"random": RandomPolicy, "greedy": _greedy, "frontier": _frontier, "oracle": _oracle}
+def _colmar():
+    from colmar.baselines.learned import CheckpointPolicy
+    from colmar.policy.pretrained import pretrained_path
+    return CheckpointPolicy(str(pretrained_path("colmar")), "colmar", adopt_inputs=True)
+
+
+METHODS = {"random": RandomPolicy, "greedy": _greedy, "frontier": _frontier, "oracle": _oracle, "colmar": _colmar}
 # Methods that read ground truth: references, never baselines; tables label them so.
 REFERENCE_METHODS = {"oracle": "oracle (reference, GT access)"}
 
@@ -68,6 +75,10 @@ def method_label(method: str) -> str:
 
 def check_method(method: str) -> None:
     """Raise ColmarError unless `method` names a known policy (for ckpt:, a readable checkpoint)."""
+    if method == "colmar":
+        from colmar.policy.pretrained import pretrained_path
+        pretrained_path("colmar")
+        return
     if method in METHODS:
         return
     if method.startswith("ckpt:"):

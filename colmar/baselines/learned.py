@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import torch
@@ -26,8 +27,11 @@ def parse_checkpoint_method(method: str) -> tuple[str, str]:
 class CheckpointPolicy:
     """The shared actor of a training checkpoint; every live agent samples from it independently."""
 
-    def __init__(self, path: str, label: str | None = None, greedy: bool = False):
+    def __init__(self, path: str, label: str | None = None, greedy: bool = False, adopt_inputs: bool = False):
+        """`adopt_inputs`: episodes run with the sensor, map and observation settings the policy was trained
+        with (`env_config_for`), whatever the caller's; else a caller whose differ gets `check_env_config`'s error."""
         payload = load_checkpoint(path)
+        self.adopt_inputs = adopt_inputs
         self.path = path
         self.config = from_dict(ExperimentConfig, json.loads(payload["config"]))
         self.model = build_policy(self.config).eval()
@@ -35,6 +39,14 @@ class CheckpointPolicy:
         self.name = label or f"ckpt:{path}"
         self.greedy = greedy
         self.generator = torch.Generator()
+
+    def env_config_for(self, config):
+        """The env config an episode runs with: `config`, with the trained inputs when `adopt_inputs`."""
+        if not self.adopt_inputs:
+            return config
+        trained = self.config.env
+        return replace(config, sensor=trained.sensor, map=trained.map, observation=trained.observation,
+                       stay_action=trained.stay_action, action_mask=trained.action_mask)
 
     def check_env_config(self, used) -> None:
         """A ColmarError listing, as overrides, every setting the policy's inputs depend on that

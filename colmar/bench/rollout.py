@@ -30,7 +30,8 @@ def object_store_mb() -> float:
 
 def env_only_rate(config, agent_steps: int, seed: int = 12345) -> float:
     """Agent-steps/s of the training envs alone, in this process on one thread: `train.slots_per_worker`
-    slots, random actions, episodes reset in the same step as in a worker; after one warm-up episode."""
+    slots, random actions, episodes reset in the same step as in a worker. Warm, as a long run's workers
+    are with train.preload_scenes: every scene's in-memory state is built before the clock starts."""
     from colmar.env import ReconstructionEnv
     from colmar.env.batched import BatchedEnvs
     from colmar.scenes.spec import parse_scene_specs
@@ -38,12 +39,12 @@ def env_only_rate(config, agent_steps: int, seed: int = 12345) -> float:
     sources = parse_scene_specs(config.scenes.train)
     envs = BatchedEnvs([ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)],
                        base_seed=seed)
+    for env in envs.envs:
+        env.preload_scenes()
     rng = np.random.default_rng(seed)
     n_actions = envs.envs[0].action_space(envs.agents[0]).n
     width = envs.num_slots * envs.num_agents
     envs.reset()
-    for _ in range(config.env.budget):  # every slot has reset once: first-visit costs are paid
-        envs.step(rng.integers(n_actions, size=width))
     steps = max(1, agent_steps // width)
     started = time.perf_counter()
     for _ in range(steps):
@@ -105,6 +106,7 @@ def run_rollout_benchmark(args) -> int:
         pool.close()
     ray.shutdown()
     # The env alone on one core, as many agent-steps as one worker collected (so as many resets).
+    machine = machine_description()  # before the pinning below
     limit_threads(1)
     torch.set_num_threads(1)
     per_worker = (args.iterations - WARMUP_ITERATIONS) * args.steps * args.slots * args.agents
@@ -121,7 +123,7 @@ def run_rollout_benchmark(args) -> int:
                "object_store_mb_5": memory.get(5), f"object_store_mb_{args.iterations}": memory.get(args.iterations),
                "object_store_mb_50": memory.get(args.iterations) if args.iterations == 50 else None,
                "iterations": args.iterations, "steps": args.steps, "slots": args.slots, "agents": args.agents,
-               **machine_description()}
+               **machine}
     rows = [(f"{k} worker(s)", f"{v:8.1f} agent-steps/s (collection only)") for k, v in results.items()]
     rows += [("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),
              ("worker / env only", f"{results[base] / env_only:.2f} ({base} worker; target >= 0.85)"),
@@ -130,5 +132,18 @@ def run_rollout_benchmark(args) -> int:
              ("object store", f"{memory.get(5)} MiB after 5, {memory.get(args.iterations)} MiB after "
                               f"{args.iterations} iterations ({top} workers)")]
     rows += [(f"  {name}", f"{ms:6.2f} ms / agent-step ({base} worker)") for name, ms in stages_ms.items()]
+    if args.figure:
+        import json
+        from pathlib import Path
+
+        from colmar.bench.figures import stage_bars
+
+        bars = {}
+        if args.before:
+            before = json.loads(Path(args.before).read_text())
+            bars[before.get("label", "before")] = before["stages_ms"]
+        bars[f"this run ({base} worker)"] = stages_ms
+        stage_bars(bars, args.figure, "where one agent-step's time goes (rollout worker)")
+        rows.append(("figure", str(args.figure)))
     report("rollout benchmark", rows, payload, args.json)
     return 0

@@ -38,13 +38,14 @@ def run_train_benchmark(args) -> int:
     import ray
     if ray.is_initialized():
         ray.shutdown()
+    machine = machine_description()  # before the pinning below
     limit_threads(1)
     torch.set_num_threads(1)
     env_only = env_only_rate(config, last["env_steps"] - first["env_steps"])
     payload = {"train_steps_per_s": round(train_rate, 2), "env_only_steps_per_s": round(env_only, 2),
                "train_over_env": round(train_rate / env_only, 3), "iterations": args.iterations,
                "config": args.config, "overrides": args.overrides, "workers": config.train.workers,
-               "mode": config.train.mode, **machine_description()}
+               "mode": config.train.mode, **machine}
     rows = [("colmar train", f"{train_rate:8.1f} agent-steps/s end to end (iterations {WARMUP_ITERATIONS + 1}-"
                              f"{args.iterations}, {config.train.workers} workers, mode {config.train.mode})"),
             ("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),

@@ -104,6 +104,15 @@ class ReconstructionEnv(ParallelEnv):
             _trim(self._scene_cache, self.config.scenes_in_memory)
         self.scene, self.team_map, self.builder, self.coverage = self._scene_cache[source]
 
+    def preload_scenes(self) -> None:
+        """Build the in-memory state of every scene (up to scenes_in_memory) now, so that no later reset
+        pays a scene's first use. The current scene, if any, stays current."""
+        current = self.scene_index if self.scene is not None else None
+        for source in self.sources[:self.config.scenes_in_memory]:
+            self._activate_scene(source)
+        if current is not None:
+            self._activate_scene(self.sources[current])
+
     def reset(self, seed: int | None = None, options: dict | None = None):
         with stage("env.reset"):
             return self._reset(seed, options)
@@ -114,6 +123,7 @@ class ReconstructionEnv(ParallelEnv):
         options = options or {}
         index = options.get("scene_index", int(self._rng.integers(len(self.sources))))
         self._activate_scene(self.sources[index])
+        self.scene_index = index
         self.team_map.reset()
         self.coverage.reset()
         starts = options.get("start_poses")

@@ -30,6 +30,9 @@ class TrainConfig:
     on_worker_failure: str = option("drop", "a dead worker's fragment is dropped or re-collected",
                                     choices=("drop", "recollect"))
     eval_every: int = option(0, "submit an evaluation job every N iterations (0: never)", low=0)
+    preload_scenes: bool = option(True, "each worker builds every training scene's in-memory state before its "
+                                        "first fragment (up to env.scenes_in_memory), so no iteration pays a "
+                                        "scene's first use")
     mode: str = option("sync", "sync: workers wait while the learner updates (the paper's synchronized PPO); "
                                "async: workers collect on with the last weights during the update (IMPALA-style), "
                                "the PPO ratio against the behaviour log-probs corrects the lag",

@@ -80,6 +80,9 @@ class RolloutCollector:
         self.config, self.worker_index = config, worker_index
         sources = parse_scene_specs(config.scenes.train)
         envs = [ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)]
+        if config.train.preload_scenes:
+            for env in envs:
+                env.preload_scenes()
         self.envs = BatchedEnvs(envs, base_seed=config.train.seed, worker_index=worker_index)
         self.model = build_policy(config).eval()
         self.policy_version = -1

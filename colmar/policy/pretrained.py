@@ -1,0 +1,54 @@
+"""The shipped policy: the checkpoint `--method colmar` runs, packaged with COLMAR.
+
+`colmar/policy/pretrained/colmar.pt` holds the weights and the training config of one recorded run
+(its model card, README.md beside it, names the command and commit). `export_policy` writes such a
+file from a training checkpoint: the model and config only (no optimizer), loadable with
+`torch.load(weights_only=True)` like every checkpoint.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from colmar.errors import ColmarError
+
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+SHIPPED = {"colmar": "colmar.pt"}  # method name -> file in PRETRAINED_DIR
+
+
+def pretrained_path(name: str = "colmar") -> Path:
+    path = PRETRAINED_DIR / SHIPPED[name]
+    if not path.is_file():
+        raise ColmarError(f"method {name!r}: the shipped policy {path} is missing from this install (reinstall "
+                          f"COLMAR, or train one: `colmar train --config configs/colmar.yaml`, then "
+                          f"`colmar export-policy RUN_DIR --out {path}`)")
+    return path
+
+
+def export_policy(checkpoint: str | Path, out: str | Path) -> Path:
+    """Write the model and config of training checkpoint `checkpoint` (a file, or a run directory: its
+    latest) to `out`, atomically."""
+    import os
+    import tempfile
+
+    import torch
+
+    from colmar.train.checkpoint import FORMAT, latest_checkpoint, load_checkpoint
+
+    source = Path(checkpoint)
+    if source.is_dir():
+        source = latest_checkpoint(source)
+    payload = load_checkpoint(source)
+    slim = {"format": FORMAT, "config": payload["config"], "iteration": payload["iteration"],
+            "env_steps": payload["env_steps"], "learner": {"model": payload["learner"]["model"]}}
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            torch.save(slim, handle)
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
