@@ -20,7 +20,7 @@ train:
   slots_per_worker: 2
   checkpoint_every: 20
   keep_checkpoints: 2
-  mode: async
+  mode: sync
 teacher:
   method: greedy
   weight: 2.0
