@@ -11,6 +11,8 @@ env:
   rotation_step_deg: 15.0
   max_pitch_deg: 45.0
   end_without_frontier: true
+  action_mask: false
+  scenes_in_memory: 64
   sensor: {width: 64, height: 64, hfov_deg: 90.0, max_range: 8.0}
   map: {voxel_size: 0.05, block_resolution: 8, trunc_voxels: 8.0, cell_size: 0.1, visit_cell_size: 0.5,
         min_frontier_cluster: 5}
@@ -55,6 +57,13 @@ train:
   keep_checkpoints: 3
   on_worker_failure: drop
   eval_every: 0
+  preload_scenes: true
+  mode: sync
+  max_policy_lag: 1
+teacher:
+  method: none
+  weight: 1.0
+  anneal_iterations: 200
 evaluation:
   seeds: 2
   baselines: ""

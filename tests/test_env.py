@@ -223,3 +223,12 @@ def test_scenes_in_memory_bounds_the_per_env_scene_cache():
     env.reset(seed=0, options={"scene_index": 0})
     env.reset(seed=0, options={"scene_index": 1})
     assert [source.name for source in env._scene_cache] == [scenes[1].name]
+
+
+def test_preload_scenes_builds_each_scene_once_and_keeps_the_current_one():
+    scenes = parse_scene_spec("procedural:3:rooms=1") + parse_scene_spec("procedural:5:rooms=1")
+    env = ReconstructionEnv(scenes, SMALL)
+    env.reset(seed=0, options={"scene_index": 1})
+    current = env.scene
+    assert len(env.preload_scenes()) == 2
+    assert env.scene is current and set(env._scene_cache) == set(scenes)

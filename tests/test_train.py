@@ -222,3 +222,24 @@ def test_every_config_key_is_documented_and_listed(capsys):
     assert main(["config", "--config", str(CI), "ppo.lr=0.002"]) == 0
     listed = capsys.readouterr().out
     assert "ppo.lr" in listed and "0.002" in listed and "env.sensor.width" in listed
+
+
+def test_the_trainer_applies_train_torch_threads_to_the_learner(tmp_path):
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        Trainer(ci_config("train.torch_threads=3"), tmp_path / "run", pool=object())  # no worker needed
+        assert torch.get_num_threads() == 3
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_every_metrics_line_says_where_collection_time_went(tmp_path):
+    Trainer(ci_config("train.iterations=1"), tmp_path / "run").run(show_progress=False)
+    row = read_metrics(tmp_path / "run")[0]
+    stages = {key.removeprefix("stage_ms/"): value for key, value in row.items() if key.startswith("stage_ms/")}
+    assert {"env.render", "env.tsdf", "env.occupancy", "env.coverage", "policy", "pack", "other"} <= set(stages)
+    assert all(value >= 0 for value in stages.values())
+    # Exclusive times: with `other` they add up to the collection time per agent-step.
+    total_ms = 1000.0 * row["collect_seconds"] / row["env_steps"]
+    assert sum(stages.values()) == pytest.approx(total_ms, rel=0.05)

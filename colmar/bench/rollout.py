@@ -28,18 +28,24 @@ def object_store_mb() -> float:
     return float(match[1]) if match else 0.0
 
 
-def env_only_rate(config, agent_steps: int, seed: int = 12345) -> float:
-    """Agent-steps/s of the training envs alone, in this process on one thread: `train.slots_per_worker`
-    slots, random actions, episodes reset in the same step as in a worker. Warm, as a long run's workers
-    are with train.preload_scenes: every scene's in-memory state is built before the clock starts."""
+def env_only_rate(config, agent_steps: int, seed: int = 12345) -> dict[str, float]:
+    """The training envs alone, in this process on one thread: `train.slots_per_worker` slots, random
+    actions, episodes reset in the same step as in a worker. Returns
+    - steps_per_s: agent-steps/s, warm as a long run's workers are with train.preload_scenes (every
+      scene's in-memory state built before the clock starts);
+    - first_use_ms: median ms to build one scene's in-memory state from the on-disk cache (preload);
+    - reset_ms: median ms of a reset into a scene already in memory (start views sensed and fused)."""
     from colmar.env import ReconstructionEnv
     from colmar.env.batched import BatchedEnvs
+    from colmar.env.reconstruction import _SHARED_SCENE_STATE
     from colmar.scenes.spec import parse_scene_specs
 
     sources = parse_scene_specs(config.scenes.train)
     envs = BatchedEnvs([ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)],
                        base_seed=seed)
-    for env in envs.envs:
+    _SHARED_SCENE_STATE.clear()  # measure first uses from the disk cache, not from an earlier call
+    first_use = envs.envs[0].preload_scenes()
+    for env in envs.envs[1:]:
         env.preload_scenes()
     rng = np.random.default_rng(seed)
     n_actions = envs.envs[0].action_space(envs.agents[0]).n
@@ -49,7 +55,14 @@ def env_only_rate(config, agent_steps: int, seed: int = 12345) -> float:
     started = time.perf_counter()
     for _ in range(steps):
         envs.step(rng.integers(n_actions, size=width))
-    return steps * width / (time.perf_counter() - started)
+    rate = steps * width / (time.perf_counter() - started)
+    resets = []
+    for episode in range(20):
+        started = time.perf_counter()
+        envs.envs[0].reset(seed=episode)
+        resets.append(time.perf_counter() - started)
+    return {"steps_per_s": rate, "first_use_ms": 1000.0 * float(np.median(first_use)),
+            "reset_ms": 1000.0 * float(np.median(resets))}
 
 
 def run_rollout_benchmark(args) -> int:
@@ -110,7 +123,8 @@ def run_rollout_benchmark(args) -> int:
     limit_threads(1)
     torch.set_num_threads(1)
     per_worker = (args.iterations - WARMUP_ITERATIONS) * args.steps * args.slots * args.agents
-    env_only = env_only_rate(base_config, per_worker)
+    env_alone = env_only_rate(base_config, per_worker)
+    env_only = env_alone["steps_per_s"]
 
     base, top = min(args.workers), max(args.workers)
     speedup = results[top] / results[base]
@@ -119,13 +133,16 @@ def run_rollout_benchmark(args) -> int:
     payload = {"env_steps_per_s": {str(k): round(v, 2) for k, v in results.items()},
                "speedup": round(speedup, 3), "learner_update_s": round(float(np.median(update_seconds)), 4),
                "env_only_steps_per_s": round(env_only, 2), "worker_over_env": round(results[base] / env_only, 3),
-               "stages_ms": stages_ms,
+               "stages_ms": stages_ms, "reset_ms_median": round(env_alone["reset_ms"], 2),
+               "scene_first_use_ms_median": round(env_alone["first_use_ms"], 2),
                "object_store_mb_5": memory.get(5), f"object_store_mb_{args.iterations}": memory.get(args.iterations),
                "object_store_mb_50": memory.get(args.iterations) if args.iterations == 50 else None,
                "iterations": args.iterations, "steps": args.steps, "slots": args.slots, "agents": args.agents,
                **machine}
     rows = [(f"{k} worker(s)", f"{v:8.1f} agent-steps/s (collection only)") for k, v in results.items()]
     rows += [("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),
+             ("reset, scene in memory", f"{env_alone['reset_ms']:8.1f} ms (median of 20; target <= 50)"),
+             ("scene first use", f"{env_alone['first_use_ms']:8.1f} ms (median; from the disk cache)"),
              ("worker / env only", f"{results[base] / env_only:.2f} ({base} worker; target >= 0.85)"),
              ("speedup", f"{speedup:.2f}x ({top} over {base}; target >= 1.85)"),
              ("learner update", f"{payload['learner_update_s'] * 1000:.0f} ms / iteration (median)"),

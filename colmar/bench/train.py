@@ -41,7 +41,7 @@ def run_train_benchmark(args) -> int:
     machine = machine_description()  # before the pinning below
     limit_threads(1)
     torch.set_num_threads(1)
-    env_only = env_only_rate(config, last["env_steps"] - first["env_steps"])
+    env_only = env_only_rate(config, last["env_steps"] - first["env_steps"])["steps_per_s"]
     payload = {"train_steps_per_s": round(train_rate, 2), "env_only_steps_per_s": round(env_only, 2),
                "train_over_env": round(train_rate / env_only, 3), "iterations": args.iterations,
                "config": args.config, "overrides": args.overrides, "workers": config.train.workers,

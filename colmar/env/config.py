@@ -62,8 +62,8 @@ class EnvConfig:
     action_mask: bool = option(False, "add an 'action_mask' observation: 0 for translations known to collide "
                                       "with the scene or leave the flight volume (for policy.action_masking)")
     scenes_in_memory: int = option(64, "scenes whose derived state (ray-casting scene, GT samples and their "
-                                       "buckets, observable set, flight volume) each env keeps in memory, so a "
-                                       "reset into one recomputes nothing; ~15 MB each", low=1)
+                                       "buckets, observable set, flight volume; shared by a process's envs) stays "
+                                       "in memory, so a reset into one recomputes nothing; ~15 MB each", low=1)
     sensor: SensorConfig = section(SensorConfig, "policy camera")
     map: MapConfig = section(MapConfig, "shared TSDF and occupancy grids")
     observation: ObservationConfig = section(ObservationConfig, "observation shapes")

@@ -9,6 +9,7 @@ ends at `budget` steps (truncation) or, optionally, when no frontier remains
 
 from __future__ import annotations
 
+import time
 from collections import OrderedDict, deque
 from typing import Sequence
 
@@ -104,14 +105,18 @@ class ReconstructionEnv(ParallelEnv):
             _trim(self._scene_cache, self.config.scenes_in_memory)
         self.scene, self.team_map, self.builder, self.coverage = self._scene_cache[source]
 
-    def preload_scenes(self) -> None:
+    def preload_scenes(self) -> list[float]:
         """Build the in-memory state of every scene (up to scenes_in_memory) now, so that no later reset
-        pays a scene's first use. The current scene, if any, stays current."""
+        pays a scene's first use; returns the seconds each scene took. The current scene stays current."""
         current = self.scene_index if self.scene is not None else None
+        seconds = []
         for source in self.sources[:self.config.scenes_in_memory]:
+            started = time.perf_counter()
             self._activate_scene(source)
+            seconds.append(time.perf_counter() - started)
         if current is not None:
             self._activate_scene(self.sources[current])
+        return seconds
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         with stage("env.reset"):

@@ -1,0 +1,39 @@
+"""The throughput benchmarks at CI size: they run end to end on a real local Ray and print their JSON line."""
+
+import json
+from pathlib import Path
+
+from colmar.cli import main
+
+CI = Path(__file__).resolve().parents[1] / "configs" / "ci.yaml"
+SMALL = ["env.sensor.width=32", "env.sensor.height=32", "env.observation.map_size=32", "env.budget=16",
+         "scenes.train=procedural:3:rooms=1"]
+
+
+def last_json(text: str) -> dict:
+    return json.loads(text.strip().splitlines()[-1])
+
+
+def test_bench_rollout_reports_the_env_only_rate_and_where_a_worker_spends_its_time(tmp_path, capsys):
+    figure = tmp_path / "stages.png"
+    before = tmp_path / "before.json"
+    before.write_text(json.dumps({"label": "earlier", "stages_ms": {"env.tsdf": 5.0, "policy": 2.0}}))
+    assert main(["bench", "rollout", "--workers", "1", "2", "--iterations", "3", "--steps", "8", "--slots", "1",
+                 "--json", "--figure", str(figure), "--before", str(before), *SMALL]) == 0
+    payload = last_json(capsys.readouterr().out)
+    for key in ("env_steps_per_s", "speedup", "learner_update_s", "object_store_mb_5", "env_only_steps_per_s",
+                "worker_over_env", "stages_ms", "reset_ms_median", "scene_first_use_ms_median"):
+        assert key in payload
+    assert payload["env_only_steps_per_s"] > 0 and payload["worker_over_env"] > 0
+    stages = payload["stages_ms"]
+    assert {"env.render", "env.tsdf", "env.occupancy", "policy", "transfer_and_wait"} <= set(stages)
+    assert figure.stat().st_size > 10_000
+
+
+def test_bench_train_reports_end_to_end_over_env_only(capsys):
+    assert main(["bench", "train", "--config", str(CI), "--iterations", "4", "--json", "train.workers=1",
+                 *SMALL]) == 0
+    payload = last_json(capsys.readouterr().out)
+    assert payload["train_steps_per_s"] > 0 and payload["env_only_steps_per_s"] > 0
+    assert payload["train_over_env"] == round(payload["train_steps_per_s"] / payload["env_only_steps_per_s"], 3) or \
+        abs(payload["train_over_env"] - payload["train_steps_per_s"] / payload["env_only_steps_per_s"]) < 0.01
