@@ -20,7 +20,7 @@ train:
   checkpoint_every: 4
   eval_every: 8          # one evaluation job, of the final weights
 evaluation:
-  baselines: random,greedy,frontier
+  baselines: random,greedy,frontier,colmar   # colmar: the shipped policy, run with its own trained inputs
   seeds: 2
   reconstruct: checkpoints
   workers: 2             # the job starts when training ends, so the rollout CPUs are free

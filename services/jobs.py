@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Iterator
 
 from colmar import jsonout
+from colmar.baselines import is_learned
 from colmar.errors import ColmarError
 
 
@@ -165,7 +166,7 @@ def make_spec(methods, scenes: str, agents, budgets, seeds, env: dict, reconstru
     """A checked job spec from `colmar evaluate`-style arguments; errors name the bad value.
 
     `reconstruct`: which methods get a 3DGS fit of their first episode: none, all, or checkpoints
-    (the `ckpt:` methods, what a training run wants to follow)."""
+    (the learned policies, `ckpt:` methods and the shipped `colmar`: what a training run wants to follow)."""
     from colmar.eval.protocol import parse_int_list, parse_methods, parse_scenes, parse_seeds
 
     # Labels are taken before paths become absolute, so `ckpt:runs/x.pt` keeps its short name.
@@ -173,7 +174,7 @@ def make_spec(methods, scenes: str, agents, budgets, seeds, env: dict, reconstru
     parse_scenes(scenes)
     if reconstruct not in RECONSTRUCT_CHOICES:
         raise ColmarError(f"reconstruct={reconstruct!r}: expected one of {', '.join(RECONSTRUCT_CHOICES)}")
-    fitted = [m for m in methods if reconstruct == "all" or (reconstruct == "checkpoints" and m.startswith("ckpt:"))]
+    fitted = [m for m in methods if reconstruct == "all" or (reconstruct == "checkpoints" and is_learned(m))]
     if splat_iterations < 1:
         raise ColmarError(f"--splat-iterations must be >= 1, got {splat_iterations}")
     if workers < 0:

@@ -138,3 +138,23 @@ def test_a_checkpoint_names_every_input_setting_the_evaluation_must_match(tmp_pa
     overrides = re.search(r"; add (.*) \(now", message).group(1).split()
     assert {"stay_action=true", "sensor.width=32", "observation.map_size=32"} <= set(overrides)
     policy.check_env_config(load_config(EnvConfig, None, overrides))  # the suggested overrides are all it takes
+
+
+def test_greedy_compiled_ray_fan_matches_its_numpy_reference():
+    from colmar.baselines.greedy import RayFan, candidate_poses
+
+    env = ReconstructionEnv("procedural:3:rooms=1", EnvConfig(num_agents=2, budget=40))
+    env.reset(seed=2)
+    fan = RayFan(env.camera, env.scene.grid)
+    rng = np.random.default_rng(0)
+    seen = 0
+    for _ in range(25):
+        env.step({agent: int(rng.integers(10)) for agent in env.agents})
+        for index in range(2):
+            candidates = candidate_poses(env, env.poses[index])
+            state = env.team_map.occupancy.state
+            fast = fan.visible_unknown(state, candidates)
+            reference = fan.visible_unknown_reference(state, candidates)
+            assert all(np.array_equal(a, b) for a, b in zip(fast, reference))
+            seen += sum(len(cells) for cells in fast)
+    assert seen > 0

@@ -65,6 +65,11 @@ METHODS = {"random": RandomPolicy, "greedy": _greedy, "frontier": _frontier, "or
 REFERENCE_METHODS = {"oracle": "oracle (reference, GT access)"}
 
 
+def is_learned(method: str) -> bool:
+    """A trained policy (`colmar`, `ckpt:PATH`), as against a hand-made baseline or reference."""
+    return method == "colmar" or method.startswith("ckpt:")
+
+
 def method_label(method: str) -> str:
     """How tables name a method: `ckpt:PATH@label` by its label."""
     if method.startswith("ckpt:"):

@@ -69,7 +69,8 @@ class TeacherConfig:
 class EvaluationConfig:
     seeds: int = option(2, "episodes per scene of each evaluation job: seeds 0..K-1", low=1)
     baselines: str = option("", "comma list of baselines evaluated beside each checkpoint, e.g. random,frontier")
-    reconstruct: str = option("checkpoints", "3DGS fit of one episode per method: checkpoints, all or none",
+    reconstruct: str = option("checkpoints", "3DGS fit of one episode per method: checkpoints (the learned "
+                                             "policies: the run's checkpoint and colmar), all or none",
                               choices=("checkpoints", "all", "none"))
     splat_iterations: int = option(300, "3DGS optimisation steps per fit", low=1)
     workers: int = option(0, "episodes of a job as Ray tasks on this many CPUs (0: in the service's process)", low=0)
