@@ -53,6 +53,7 @@ train:
   device: auto
   worker_cpus: 1.0
   torch_threads: 1
+  learner_threads: 0
   checkpoint_every: 10
   keep_checkpoints: 3
   on_worker_failure: drop

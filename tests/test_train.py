@@ -224,12 +224,16 @@ def test_every_config_key_is_documented_and_listed(capsys):
     assert "ppo.lr" in listed and "0.002" in listed and "env.sensor.width" in listed
 
 
-def test_the_trainer_applies_train_torch_threads_to_the_learner(tmp_path):
+def test_the_trainer_applies_train_learner_threads(tmp_path):
+    import os
+
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(1)
-        Trainer(ci_config("train.torch_threads=3"), tmp_path / "run", pool=object())  # no worker needed
+        Trainer(ci_config("train.learner_threads=3"), tmp_path / "a", pool=object())  # no worker needed
         assert torch.get_num_threads() == 3
+        Trainer(ci_config("train.learner_threads=0"), tmp_path / "b", pool=object())
+        assert torch.get_num_threads() == len(os.sched_getaffinity(0))
     finally:
         torch.set_num_threads(before)
 

@@ -24,7 +24,9 @@ class TrainConfig:
     seed: int = option(0, "seeds the policy, the learner and every episode", low=0)
     device: str = option("auto", "learner device: auto (CUDA when present), cpu or cuda", choices=("auto", "cpu", "cuda"))
     worker_cpus: float = option(1.0, "CPUs reserved per rollout worker", low=0.0)
-    torch_threads: int = option(1, "torch threads in the trainer and in each worker", low=1, high=256)
+    torch_threads: int = option(1, "torch threads of each rollout worker's policy forward", low=1, high=256)
+    learner_threads: int = option(0, "torch threads of the learner's update in the trainer process (0: one per "
+                                     "core; in sync mode the workers wait during the update)", low=0, high=256)
     checkpoint_every: int = option(10, "write a checkpoint every N iterations (and at the end)", low=1)
     keep_checkpoints: int = option(3, "keep the last K checkpoints", low=1)
     on_worker_failure: str = option("drop", "a dead worker's fragment is dropped or re-collected",

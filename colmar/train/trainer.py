@@ -15,6 +15,7 @@ Run directory:
 from __future__ import annotations
 
 import json
+import os
 import secrets
 import sys
 import time
@@ -110,7 +111,7 @@ class Trainer:
                  pool: WorkerPool | None = None, evaluation_hook=None):
         self.config, self.run_dir = config, Path(run_dir)
         self.ppo = config.ppo
-        torch.set_num_threads(config.train.torch_threads)  # the learner's threads, in every mode
+        torch.set_num_threads(config.train.learner_threads or len(os.sched_getaffinity(0)))
         torch.manual_seed(config.train.seed)
         np.random.seed(config.train.seed)
         self.device = resolve_device(config.train.device)
