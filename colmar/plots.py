@@ -11,6 +11,9 @@ from colmar.errors import ColmarError
 
 PANELS = (("entropy", "policy entropy"), ("episode_reward_mean", "mean episode reward"),
           ("frontier_ratio_mean", "mean frontier ratio"), ("map_quality_mean", "mean map quality (coverage %)"))
+# Drawn too when the run had a teacher (teacher.method != none).
+TEACHER_PANELS = (("teacher_prob", "policy's probability of the teacher's action"),
+                  ("distill_weight", "distillation weight"))
 
 
 def read_metrics(run_dir: str | Path) -> list[dict]:
@@ -48,8 +51,9 @@ def plot_training(run_dir: str | Path, out: str | Path | None = None, window: in
 
     rows = read_metrics(run_dir)
     iterations = np.array([row["iteration"] for row in rows])
-    figure, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.4))
-    for axis, (key, title) in zip(axes, PANELS):
+    panels = PANELS + (TEACHER_PANELS if any("teacher_prob" in row for row in rows) else ())
+    figure, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4))
+    for axis, (key, title) in zip(axes, panels):
         values = np.array([np.nan if row.get(key) is None else row[key] for row in rows], dtype=float)
         axis.plot(iterations, values, color="0.7", lw=1, label="per update")
         axis.plot(iterations, running_mean(values, window), color="C0", lw=2, label=f"running mean ({window})")

@@ -30,7 +30,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from colmar import jsonout
-from colmar.baselines import METHODS, REFERENCE_METHODS, check_method, make_policy, method_label
+from colmar.baselines import REFERENCE_METHODS, check_method, is_learned, make_policy, method_label
 from colmar.env import EnvConfig
 from colmar.errors import ColmarError
 from colmar.scenes.spec import SceneSource, parse_scene_specs
@@ -203,14 +203,16 @@ def method_info(method: str) -> dict:
     """How tables name and group a method; for a checkpoint, read from its training config."""
     info = {"label": method_label(method), "kind": "reference" if method in REFERENCE_METHODS else "baseline",
             "trained_agents": None, "cooperation": None, "reward_ablation": None, "input_ablation": None}
-    if method in METHODS:
+    if not is_learned(method):
         return info
     from colmar.baselines.learned import parse_checkpoint_method
     from colmar.config import from_dict
+    from colmar.policy.pretrained import pretrained_path
     from colmar.train.checkpoint import load_checkpoint
     from colmar.train.config import ExperimentConfig
 
-    trained = from_dict(ExperimentConfig, json.loads(load_checkpoint(parse_checkpoint_method(method)[0])["config"]))
+    path = pretrained_path(method) if method == "colmar" else parse_checkpoint_method(method)[0]
+    trained = from_dict(ExperimentConfig, json.loads(load_checkpoint(path)["config"]))
     switched_off = [name for key, name in REWARD_SWITCHES if not getattr(trained.env.reward, key)]
     # A single-agent policy run by each agent of a team is the non-cooperative baseline.
     return {**info, "kind": "learned", "trained_agents": trained.env.num_agents,
