@@ -1,6 +1,6 @@
 # The shipped policy's recipe (`--method colmar`): N = 2, T = 100 (the evaluation setting), the
 # procedural training split, 64x64 depth, on 2 CPU cores. Kickstarted by the greedy teacher
-# (map information gain, no ground truth), its weight annealed from 2 to 0 over 400 of the 600
+# (map information gain, no ground truth), its weight annealed from 2 to 0 over 400 of the 500
 # iterations, then pure PPO.
 # Resumable: `colmar train --resume RUN_DIR` continues from the last checkpoint.
 env:
@@ -15,7 +15,7 @@ ppo:
   num_minibatches: 4
   update_epochs: 2
 train:
-  iterations: 600
+  iterations: 500
   workers: 2
   slots_per_worker: 2
   checkpoint_every: 20

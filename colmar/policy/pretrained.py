@@ -47,6 +47,7 @@ def export_policy(checkpoint: str | Path, out: str | Path) -> Path:
     try:
         with os.fdopen(fd, "wb") as handle:
             torch.save(slim, handle)
+        os.chmod(tmp, 0o644)  # it ships in the package: readable by every user
         os.replace(tmp, out)
     finally:
         if os.path.exists(tmp):
