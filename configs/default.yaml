@@ -58,6 +58,7 @@ train:
   keep_checkpoints: 3
   on_worker_failure: drop
   eval_every: 0
+  max_skipped_updates: 3
   preload_scenes: true
   mode: sync
   max_policy_lag: 1

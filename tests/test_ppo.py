@@ -259,7 +259,7 @@ def test_learner_update_changes_weights_and_reports_finite_stats():
     stats = learner.update(RolloutBatch.from_time_major(**tiny_batch()))
     assert not torch.equal(before, flat_params(learner.model))
     assert set(stats) == {"policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "explained_variance",
-                          "grad_norm", "lr", "epochs", "update_seconds"}
+                          "grad_norm", "lr", "epochs", "update_seconds", "skipped"}
     assert all(isinstance(v, float) and math.isfinite(v) for v in stats.values())
     assert stats["lr"] == 1e-4 and stats["epochs"] == 2 and learner.updates == 1
 
@@ -291,6 +291,21 @@ def test_distillation_moves_the_policy_toward_the_teacher_and_is_zero_when_disab
         last = learner.update(batch, distill_weight=1.0)
     assert teacher_probability(learner.model) > before + 0.2
     assert last["distill_loss"] < first["distill_loss"] and last["teacher_prob"] > first["teacher_prob"]
+
+
+def test_a_non_finite_update_is_undone_weights_and_optimizer_untouched():
+    learner = make_learner()
+    learner.update(RolloutBatch.from_time_major(**tiny_batch(seed=1)))  # Adam has moments now
+    weights, moments = flat_params(learner.model), learner.optimizer.state_dict()
+    fragment = tiny_batch(seed=2)
+    fragment["rewards"][4, 2] = float("nan")  # one poisoned reward
+    stats = learner.update(RolloutBatch.from_time_major(**fragment))
+    assert stats["skipped"] == 1.0 and learner.updates == 1
+    assert torch.equal(weights, flat_params(learner.model))
+    after = learner.optimizer.state_dict()
+    for key, state in moments["state"].items():
+        assert torch.equal(state["exp_avg"], after["state"][key]["exp_avg"]) and state["step"] == after["state"][key]["step"]
+    assert learner.update(RolloutBatch.from_time_major(**tiny_batch(seed=3)))["skipped"] == 0.0 and learner.updates == 2
 
 
 def test_learner_update_is_reproducible_and_depends_on_its_seed():

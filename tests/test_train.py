@@ -247,3 +247,30 @@ def test_every_metrics_line_says_where_collection_time_went(tmp_path):
     # Exclusive times: with `other` they add up to the collection time per agent-step.
     total_ms = 1000.0 * row["collect_seconds"] / row["env_steps"]
     assert sum(stages.values()) == pytest.approx(total_ms, rel=0.05)
+
+
+class PoisonedWorkers(LocalWorkers):
+    """Collects normally, then from the second fragment on with a NaN reward in every fragment."""
+
+    def collect(self, steps, version):
+        collection = super().collect(steps, version)
+        if self.collector.policy_version > 0 or getattr(self, "collected", 0):
+            collection.fragments[0].rewards[3, 1] = float("nan")
+        self.collected = getattr(self, "collected", 0) + 1
+        return collection
+
+
+def test_non_finite_updates_are_skipped_logged_and_stop_the_run_naming_the_last_checkpoint(tmp_path):
+    from colmar.errors import ColmarError
+
+    config = ci_config("train.iterations=6", "train.max_skipped_updates=3")
+    trainer = Trainer(config, tmp_path / "run", pool=PoisonedWorkers(config))
+    with pytest.raises(ColmarError, match=r"iteration 4: 3 updates in a row had a non-finite .*ckpt_000002\.pt"):
+        trainer.run(show_progress=False)
+    rows = read_metrics(tmp_path / "run")
+    assert [row["iteration"] for row in rows] == [1, 2, 3]
+    assert rows[0]["skipped"] == 0.0 and "events" not in rows[0]
+    assert [row["events"][0]["event"] for row in rows[1:]] == ["update_skipped"] * 2
+    assert trainer.learner.updates == 1  # only the first update stands
+    payload = ckpt.load_checkpoint(tmp_path / "run" / "checkpoints" / "ckpt_000002.pt")
+    assert all(torch.isfinite(value).all() for value in payload["learner"]["model"].values())

@@ -14,6 +14,7 @@ share the leading batch dimension(s). `tree_map` and its helpers are the only co
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -342,7 +343,8 @@ class Learner:
         distill_loss and teacher_prob (the mean probability the policy gives the teacher's action).
         Keys: policy_loss, value_loss, entropy, approx_kl, clip_fraction, grad_norm (before clipping),
         explained_variance (of the batch's rollout values), lr, epochs (run, < update_epochs after a
-        target_kl stop), update_seconds.
+        target_kl stop), update_seconds, skipped (1.0 when a statistic was non-finite: the weights and
+        the optimizer are then as they were before the call, and `updates` does not advance).
         """
         cfg = self.config
         start = time.perf_counter()
@@ -353,7 +355,9 @@ class Learner:
             group["lr"] = lr
 
         self.model.train()
-        history: list[dict[str, Tensor]] = []  # device tensors: one host sync at the end, not per step
+        before = self._snapshot()  # what a non-finite update falls back to
+        history: list[dict[str, Tensor]] = []  # device tensors, read once at the end
+        finite = True
         for _ in range(cfg.update_epochs):
             permutation = torch.randperm(len(batch), generator=self.generator)
             epoch_history = []
@@ -376,22 +380,38 @@ class Learner:
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 stats["grad_norm"] = torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
-                self.optimizer.step()
                 epoch_history.append(stats)
+                # A non-finite loss or gradient (a NaN reward, an exploding step) would poison the weights and
+                # Adam's moments: no step; the whole update is undone below (one host sync per minibatch).
+                finite = bool(torch.isfinite(loss.detach() + stats["grad_norm"]))
+                if not finite:
+                    break
+                self.optimizer.step()
             history += epoch_history
+            if not finite:
+                break
             epoch_kl = torch.stack([s["approx_kl"] for s in epoch_history]).mean()
             if cfg.target_kl is not None and epoch_kl > cfg.target_kl:  # the policy moved far enough: stop
                 break
-        self.updates += 1
-
         keys = list(history[0])
         means = torch.stack([torch.stack([s[key].float() for key in keys]) for s in history]).mean(0)
+        if finite:
+            self.updates += 1
+        else:
+            self.model.load_state_dict(before["model"])
+            self.optimizer.load_state_dict(before["optimizer"])
         result = dict(zip(keys, means.cpu().tolist()))
+        result["skipped"] = float(not finite)
         result["explained_variance"] = explained_variance(batch.values.float().cpu(), batch.returns.float().cpu())
         result["lr"] = lr
         result["epochs"] = float(len(history) // cfg.num_minibatches)
         result["update_seconds"] = time.perf_counter() - start  # after the host sync above: honest on CUDA
         return result
+
+    def _snapshot(self) -> dict[str, Any]:
+        """Copies of the weights and the optimizer state, on their own devices."""
+        return {"model": {key: value.detach().clone() for key, value in self.model.state_dict().items()},
+                "optimizer": copy.deepcopy(self.optimizer.state_dict())}
 
     def get_weights(self) -> dict[str, Tensor]:
         """A CPU copy of the model's state_dict: what gets broadcast to the rollout workers."""

@@ -32,6 +32,8 @@ class TrainConfig:
     on_worker_failure: str = option("drop", "a dead worker's fragment is dropped or re-collected",
                                     choices=("drop", "recollect"))
     eval_every: int = option(0, "submit an evaluation job every N iterations (0: never)", low=0)
+    max_skipped_updates: int = option(3, "stop after this many consecutive updates undone for a non-finite loss "
+                                         "or gradient (each is logged as an event)", low=1)
     preload_scenes: bool = option(True, "each worker builds every training scene's in-memory state before its "
                                         "first fragment (up to env.scenes_in_memory), so no iteration pays a "
                                         "scene's first use")

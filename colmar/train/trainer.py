@@ -118,6 +118,7 @@ class Trainer:
         self.learner = Learner(build_policy(config), self.ppo, self.device, seed=config.train.seed,
                                total_updates=config.train.iterations)
         self.iteration, self.env_steps = 0, 0
+        self.skipped_in_a_row = 0
         self.episodes: deque[dict] = deque(maxlen=EPISODE_WINDOW)
         self.run_id = secrets.token_hex(4)
         if resume:
@@ -195,6 +196,22 @@ class Trainer:
         collection.fragments = fresh
         return collection
 
+    def _count_skipped(self, stats: dict, collection: Collection) -> None:
+        """Log an update the learner undid for a non-finite statistic; stop after max_skipped_updates in a row."""
+        if not stats["skipped"]:
+            self.skipped_in_a_row = 0
+            return
+        self.skipped_in_a_row += 1
+        nonfinite = sorted(key for key, value in stats.items() if isinstance(value, float) and not np.isfinite(value))
+        collection.events.append({"event": "update_skipped", "iteration": self.iteration + 1,
+                                  "nonfinite": nonfinite, "time": time.time()})
+        if self.skipped_in_a_row >= self.config.train.max_skipped_updates:
+            saved = ckpt.list_checkpoints(self.run_dir)
+            raise ColmarError(
+                f"iteration {self.iteration + 1}: {self.skipped_in_a_row} updates in a row had a non-finite "
+                f"{', '.join(nonfinite)} and were undone; the last finite checkpoint is "
+                f"{saved[-1] if saved else 'none (no checkpoint written yet)'}")
+
     def _iterate(self) -> dict:
         started = time.perf_counter()
         version = self.learner.updates
@@ -210,6 +227,7 @@ class Trainer:
             stats["distill_weight"] = distill_weight
         lags = [version - f.policy_version for f in fresh]
         stats.update(policy_lag_mean=float(np.mean(lags)), policy_lag_max=int(max(lags)))
+        self._count_skipped(stats, collection)
         self.iteration += 1
         self.env_steps += sum(f.agent_steps for f in fresh)
         return self._summarise(collection, stats, collect_seconds, time.perf_counter() - started, stale)
