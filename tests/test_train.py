@@ -274,3 +274,31 @@ def test_non_finite_updates_are_skipped_logged_and_stop_the_run_naming_the_last_
     assert trainer.learner.updates == 1  # only the first update stands
     payload = ckpt.load_checkpoint(tmp_path / "run" / "checkpoints" / "ckpt_000002.pt")
     assert all(torch.isfinite(value).all() for value in payload["learner"]["model"].values())
+
+
+def test_a_failed_checkpoint_write_is_one_line_and_leaves_the_previous_one_to_resume_from(tmp_path, monkeypatch,
+                                                                                         capsys):
+    import errno
+
+    run = tmp_path / "run"
+    real_save = torch.save
+    calls = []
+
+    def full_disk_on_the_second(obj, handle, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            handle.write(b"partial")
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_save(obj, handle, *args, **kwargs)
+
+    monkeypatch.setattr(torch, "save", full_disk_on_the_second)
+    assert main(["train", "--config", str(CI), "--workers", "0", "--run-dir", str(run), "--quiet",
+                 "tracking.wandb_mode=disabled"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.count("\n") == 0 and "No space left on device" in error and "ckpt_000002.pt is intact" in error
+    assert [p.name for p in ckpt.list_checkpoints(run)] == ["ckpt_000002.pt"]  # no half-written file beside it
+    assert not list((run / "checkpoints").glob("*.tmp"))
+    ckpt.load_checkpoint(run / "checkpoints" / "ckpt_000002.pt")
+    monkeypatch.setattr(torch, "save", real_save)
+    assert main(["train", "--resume", str(run), "--quiet"]) == 0
+    assert [row["iteration"] for row in read_metrics(run)] == [1, 2, 3, 4]

@@ -53,19 +53,31 @@ def list_checkpoints(run_dir: str | Path) -> list[Path]:
 def save_checkpoint(run_dir: str | Path, payload: dict, keep: int) -> Path:
     path = checkpoint_path(run_dir, payload["iteration"])
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    except OSError as error:
+        raise _write_error(run_dir, path, error) from None
     try:
         with os.fdopen(fd, "wb") as handle:
             torch.save({"format": FORMAT, **payload}, handle)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)  # readers see the old file or the whole new one, never half
+    except OSError as error:  # a full disk (ENOSPC), an I/O error (EIO), ...
+        raise _write_error(run_dir, path, error) from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
     for old in list_checkpoints(run_dir)[:-keep]:
         old.unlink()
     return path
+
+
+def _write_error(run_dir: str | Path, path: Path, error: OSError) -> CheckpointError:
+    earlier = [p for p in list_checkpoints(run_dir) if p != path]
+    kept = (f"the previous checkpoint {earlier[-1]} is intact; after freeing the problem continue with "
+            f"`colmar train --resume {run_dir}`") if earlier else "no earlier checkpoint exists"
+    return CheckpointError(f"{path}: could not write the checkpoint ({error.strerror or error}); {kept}")
 
 
 def load_checkpoint(path: str | Path) -> dict:
