@@ -8,7 +8,6 @@ import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -121,26 +120,12 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _stop_ray_in(temp_dir: str) -> None:
-    """End the Ray that `ray start --temp-dir temp_dir` began, and no other: `ray stop` would end every
-    Ray of the machine, a user's training beside the tests too."""
-    import psutil
-
-    mine = [p for p in psutil.process_iter(["cmdline"]) if any(temp_dir in part for part in p.info["cmdline"] or ())]
-    for process in mine:
-        process.terminate()
-    _, alive = psutil.wait_procs(mine, timeout=30)
-    for process in alive:
-        process.kill()
-
-
 def test_ray_start_head_and_job_submit_succeeds(tmp_path):
     port, dashboard = _free_port(), _free_port()
     ray_bin = shutil.which("ray", path=ENV["PATH"])
-    temp_dir = tempfile.mkdtemp(prefix="colmar-ray-", dir="/tmp")  # short: Ray's socket paths have a limit
     subprocess.run([ray_bin, "start", "--head", f"--port={port}", "--num-cpus=2", "--dashboard-host=127.0.0.1",
-                    f"--dashboard-port={dashboard}", "--disable-usage-stats", f"--temp-dir={temp_dir}"], check=True,
-                   env=ENV, capture_output=True, timeout=180)
+                    f"--dashboard-port={dashboard}", "--disable-usage-stats"], check=True, env=ENV,
+                   capture_output=True, timeout=180)
     try:
         address = f"http://127.0.0.1:{dashboard}"
         run_dir = tmp_path / "job-run"
@@ -156,8 +141,7 @@ def test_ray_start_head_and_job_submit_succeeds(tmp_path):
         assert f"Job '{job_id}' succeeded" in plain, plain
         assert [row["iteration"] for row in read_metrics(run_dir)] == [1, 2]
     finally:
-        _stop_ray_in(temp_dir)
-        shutil.rmtree(temp_dir, ignore_errors=True)
+        subprocess.run([ray_bin, "stop", "--force"], env=ENV, capture_output=True, timeout=120)
 
 
 def test_killed_trainer_resumes_to_the_same_final_iteration(tmp_path):
