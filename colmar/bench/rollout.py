@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import re
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -86,6 +87,7 @@ def run_rollout_benchmark(args) -> int:
                           f"measure at least {WARMUP_ITERATIONS + 1}")
     overrides = [f"ppo.rollout_steps={args.steps}", f"train.slots_per_worker={args.slots}",
                  f"env.num_agents={args.agents}", "env.budget=64", "scenes.train=procedural-train:4", *args.overrides]
+    torch.set_num_threads(1)  # the learner's update is timed on one thread, as before
     base_config = load_config(ExperimentConfig, None, overrides)
     prepare_scenes(parse_scene_specs(base_config.scenes.train), base_config.env, workers=max(args.workers))
     connect(args.address, max(args.workers))
@@ -107,7 +109,9 @@ def run_rollout_benchmark(args) -> int:
                 collect_times.append(elapsed)
                 steps += sum(f.agent_steps for f in collection.fragments)
                 update_seconds.append(stats["update_seconds"])
-                measured += collection.fragments
+                # Only what fragment_stage_ms reads: the fragments themselves (observations) are let go.
+                measured += [SimpleNamespace(agent_steps=f.agent_steps, collect_seconds=f.collect_seconds,
+                                             stage_seconds=f.stage_seconds) for f in collection.fragments]
                 # What the trainer waits beyond the slowest worker's own collection: scheduling, transfer.
                 waits.append(elapsed - max(f.collect_seconds for f in collection.fragments))
             del collection
