@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from colmar.baselines import METHODS, check_method, make_policy, method_label
-from colmar.baselines.frontier import geodesic_distances
+from colmar.baselines.frontier import geodesic_distances, geodesic_distances_reference
 from colmar.baselines.greedy import RayFan
 from colmar.baselines.oracle import count_new_visible
 from colmar.env import EnvConfig, ReconstructionEnv
@@ -86,10 +86,28 @@ def test_geodesic_distance_goes_around_a_wall():
     free[4, :7, 0] = False  # a wall with a gap at y >= 7
     source = np.ravel_multi_index((2, 0, 0), free.shape)
     target = np.ravel_multi_index((6, 0, 0), free.shape)
-    distance, _, _ = geodesic_distances(free, source, 1.0)
+    distance, _ = geodesic_distances(free, source, 1.0)
     assert distance[source] == 0 and np.isinf(distance[np.ravel_multi_index((4, 0, 0), free.shape)])
     # Straight across is 4; around the wall's end: 10 straight + 4 diagonal cells.
     assert distance[target] == pytest.approx(10 + 4 * np.sqrt(2))
+
+
+def test_grid_dijkstra_matches_scipy_on_a_random_volume_and_its_paths_are_shortest():
+    rng = np.random.default_rng(3)
+    free = rng.random((23, 17, 9)) < 0.7
+    source = int(np.flatnonzero(free)[5])
+    penalty = np.where(rng.random(free.shape) < 0.2, 3.0, 1.0)
+    distance, predecessor = geodesic_distances(free, source, 0.1, penalty)
+    np.testing.assert_allclose(distance, geodesic_distances_reference(free, source, 0.1, penalty))
+    assert predecessor[source] == -1 and (predecessor[~np.isfinite(distance)] == -1).all()
+    # Each reachable cell is reached from its predecessor over one edge of exactly the distance difference.
+    reached = np.flatnonzero(np.isfinite(distance) & (predecessor >= 0))
+    cell, previous = np.unravel_index(reached, free.shape), np.unravel_index(predecessor[reached], free.shape)
+    offsets = np.abs(np.stack(cell) - np.stack(previous))
+    assert offsets.max() == 1
+    flat_penalty = penalty.reshape(-1)
+    edge = 0.1 * np.sqrt(offsets.sum(0)) * 0.5 * (flat_penalty[reached] + flat_penalty[predecessor[reached]])
+    np.testing.assert_allclose(distance[reached] - distance[predecessor[reached]], edge, atol=1e-9)
 
 
 def test_oracle_visibility_test_matches_the_coverage_tracker():

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
@@ -60,14 +61,89 @@ class _AgentPlan:
 
 
 def geodesic_distances(traversable: np.ndarray, source: int, cell_size: float,
-                       penalty: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Dijkstra over 26-connected traversable cells from flat cell `source`.
+                       penalty: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Dijkstra over 26-connected traversable cells from flat cell `source`, on the implicit grid graph.
 
     An edge costs its length times the mean of its end cells' `penalty` (default 1).
 
-    Returns (distance in metres per flat cell, inf where unreachable; predecessor per node,
-    -9999 at the source and at unreachable nodes; sorted flat index of each node).
+    Returns (distance in metres per flat cell, inf where unreachable; predecessor flat cell per flat
+    cell, -1 at the source and at unreachable cells). `geodesic_distances_reference` is the same on an
+    explicit scipy graph (about 10x slower: it builds the graph on every call).
     """
+    penalty = np.ones(traversable.shape) if penalty is None else penalty
+    return _grid_dijkstra(np.ascontiguousarray(traversable), int(source), float(cell_size),
+                          np.ascontiguousarray(penalty, dtype=np.float64))
+
+
+@numba.njit(cache=True)
+def _grid_dijkstra(traversable, source, cell_size, penalty):
+    nx, ny, nz = traversable.shape
+    size = nx * ny * nz
+    flat_free = traversable.reshape(-1)
+    flat_penalty = penalty.reshape(-1)
+    distance = np.full(size, np.inf)
+    predecessor = np.full(size, -1, dtype=np.int64)
+    done = np.zeros(size, dtype=np.bool_)
+    # A binary min-heap with lazy deletion: a cell may sit in it several times, stale entries are skipped.
+    capacity = 4 * int(flat_free.sum()) + 16  # grown by doubling; a few pushes per cell is typical
+    heap_key = np.empty(capacity)
+    heap_cell = np.empty(capacity, dtype=np.int64)
+    count = 0
+    distance[source] = 0.0
+    heap_key[0], heap_cell[0], count = 0.0, source, 1
+    while count:
+        key, cell = heap_key[0], heap_cell[0]
+        count -= 1
+        last_key, last_cell = heap_key[count], heap_cell[count]
+        hole = 0
+        while True:  # sift the last entry down from the root
+            child = 2 * hole + 1
+            if child >= count:
+                break
+            if child + 1 < count and heap_key[child + 1] < heap_key[child]:
+                child += 1
+            if heap_key[child] >= last_key:
+                break
+            heap_key[hole], heap_cell[hole] = heap_key[child], heap_cell[child]
+            hole = child
+        heap_key[hole], heap_cell[hole] = last_key, last_cell
+        if done[cell]:
+            continue
+        done[cell] = True
+        x, rest = cell // (ny * nz), cell % (ny * nz)
+        y, z = rest // nz, rest % nz
+        for dx in range(-1, 2):
+            for dy in range(-1, 2):
+                for dz in range(-1, 2):
+                    if dx == 0 and dy == 0 and dz == 0:
+                        continue
+                    u, v, w = x + dx, y + dy, z + dz
+                    if u < 0 or u >= nx or v < 0 or v >= ny or w < 0 or w >= nz:
+                        continue
+                    neighbour = (u * ny + v) * nz + w
+                    if not flat_free[neighbour] or done[neighbour]:
+                        continue
+                    step = cell_size * np.sqrt(abs(dx) + abs(dy) + abs(dz)) * 0.5 * (
+                        flat_penalty[cell] + flat_penalty[neighbour])
+                    if key + step < distance[neighbour]:
+                        distance[neighbour] = key + step
+                        predecessor[neighbour] = cell
+                        if count == len(heap_key):
+                            heap_key = np.concatenate((heap_key, np.empty(len(heap_key))))
+                            heap_cell = np.concatenate((heap_cell, np.empty(len(heap_cell), dtype=np.int64)))
+                        hole = count  # sift the new entry up
+                        count += 1
+                        while hole > 0 and heap_key[(hole - 1) // 2] > key + step:
+                            parent = (hole - 1) // 2
+                            heap_key[hole], heap_cell[hole] = heap_key[parent], heap_cell[parent]
+                            hole = parent
+                        heap_key[hole], heap_cell[hole] = key + step, neighbour
+    return distance, predecessor
+
+
+def geodesic_distances_reference(traversable: np.ndarray, source: int, cell_size: float,
+                                 penalty: np.ndarray | None = None) -> np.ndarray:
+    """The distances of `geodesic_distances` from scipy's Dijkstra on an explicit sparse graph."""
     shape = traversable.shape
     flat_mask = traversable.reshape(-1)
     nodes = np.flatnonzero(flat_mask)
@@ -88,10 +164,10 @@ def geodesic_distances(traversable: np.ndarray, source: int, cell_size: float,
         weights.append(cell_size * np.sqrt(abs(dx) + abs(dy) + abs(dz)) * 0.5 * (node_penalty[a] + node_penalty[b]))
     graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
                        shape=(len(nodes), len(nodes))).tocsr()
-    distance, predecessor = dijkstra(graph, directed=False, indices=int(node_of[source]), return_predecessors=True)
+    distance = dijkstra(graph, directed=False, indices=int(node_of[source]))
     per_cell = np.full(flat_mask.size, np.inf)
     per_cell[nodes] = distance
-    return per_cell, predecessor, nodes
+    return per_cell
 
 
 class FrontierPolicy:
@@ -140,7 +216,7 @@ class FrontierPolicy:
         source = int(grid.flat_index(position[None])[0])
         traversable = (state == FREE) & flight
         traversable.reshape(-1)[source] = True  # the agent's own cell
-        distance, predecessor, nodes = geodesic_distances(traversable, source, grid.cell_size, self._penalty(env))
+        distance, predecessor = geodesic_distances(traversable, source, grid.cell_size, self._penalty(env))
 
         frontier = env.team_map.frontier.copy()
         if plan.given_up:
@@ -184,11 +260,10 @@ class FrontierPolicy:
         target = int(best[0]) if len(best) == 1 else int(self._rng.choice(best))
         goal = int(nearest[target])
         # Path: walk the predecessors back from the goal.
-        goal_node = int(np.searchsorted(nodes, goal))
-        chain = [goal_node]
+        chain = [goal]
         while predecessor[chain[-1]] >= 0:
             chain.append(int(predecessor[chain[-1]]))
-        path_cells = nodes[np.array(chain[::-1])]
+        path_cells = np.array(chain[::-1])
         plan.goal = goal
         plan.path = grid.origin + (np.column_stack(np.unravel_index(path_cells, grid.shape)) + 0.5) * grid.cell_size
         plan.view_target = self._view_target(env, labels == target, goal)
