@@ -156,6 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     export.add_argument("checkpoint", help="a checkpoint .pt file, or a run directory (its latest checkpoint)")
     export.add_argument("--out", required=True, help="the policy file to write")
+    export.add_argument("--act", choices=("sample", "argmax"), default="sample",
+                        help="how the policy picks its action wherever the file runs: sample its distribution "
+                             "(default, as in training) or take the most likely primitive")
     export.set_defaults(handler=_export_policy)
 
     config = commands.add_parser("config", help="every experiment-config key with its value and meaning",
@@ -478,8 +481,8 @@ def _plot(args) -> int:
 def _export_policy(args) -> int:
     from colmar.policy.pretrained import export_policy
 
-    out = export_policy(args.checkpoint, args.out)
-    print(f"{out}: {out.stat().st_size / 1e6:.2f} MB")
+    out = export_policy(args.checkpoint, args.out, act=args.act)
+    print(f"{out}: {out.stat().st_size / 1e6:.2f} MB, acts by {args.act}")
     return 0
 
 

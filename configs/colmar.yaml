@@ -1,7 +1,9 @@
 # The shipped policy's recipe (`--method colmar`): N = 2, T = 100 (the evaluation setting), the
-# procedural training split, 64x64 depth, on 2 CPU cores. Kickstarted by the greedy teacher
-# (map information gain, no ground truth), its weight annealed from 2 to 0 over 400 of the 500
-# iterations, then pure PPO.
+# procedural training split, 64x64 depth, on 2 CPU cores. Pure PPO (no teacher) on a policy that also
+# sees the coordinated frontier planner's suggested primitive (policy.hint; the planner reads the team
+# map, never ground truth) and starts near it (policy.hint_init 3: it follows the planner 69 % of the
+# time), so PPO learns where to follow and where to deviate. The earlier recipe, kickstarted by the
+# greedy teacher without the hint, is configs/ablations/colmar-greedy-teacher.yaml.
 # Resumable: `colmar train --resume RUN_DIR` continues from the last checkpoint.
 env:
   num_agents: 2
@@ -9,21 +11,20 @@ env:
 scenes:
   train: procedural-train:64
   eval: procedural-eval:8
+policy:
+  hint: frontier
+  hint_init: 3.0
 ppo:
   lr: 3.0e-4
   rollout_steps: 64
   num_minibatches: 4
   update_epochs: 2
 train:
-  iterations: 500
+  iterations: 600
   workers: 2
   slots_per_worker: 2
   checkpoint_every: 20
   keep_checkpoints: 2
   mode: sync
-teacher:
-  method: greedy
-  weight: 2.0
-  anneal_iterations: 400
 tracking:
   wandb_mode: offline

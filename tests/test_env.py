@@ -232,3 +232,24 @@ def test_preload_scenes_builds_each_scene_once_and_keeps_the_current_one():
     current = env.scene
     assert len(env.preload_scenes()) == 2
     assert env.scene is current and set(env._scene_cache) == set(scenes)
+
+
+def test_following_the_frontier_hint_replays_the_frontier_baseline():
+    from colmar.baselines import make_policy
+    from colmar.baselines.hints import PlannerHints
+
+    batch = BatchedEnvs([ReconstructionEnv(ONE_ROOM, SMALL)], base_seed=3,
+                        hint_planners=[PlannerHints("frontier")])
+    observations = batch.reset()
+    env = ReconstructionEnv(ONE_ROOM, SMALL)
+    reference_observations, _ = env.reset(seed=batch.episode_seeds[0])
+    frontier = make_policy("frontier")
+    frontier.reset(env, batch.episode_seeds[0])
+    for _ in range(SMALL.budget - 1):
+        hint = observations["hint"]
+        assert hint.shape == (2, 10) and (hint.sum(1) == 1).all()
+        expected = frontier.act(env, reference_observations)
+        assert hint.argmax(1).tolist() == [expected[agent] for agent in env.agents]
+        reference_observations, *_ = env.step(expected)
+        observations = batch.step(hint.argmax(1)).observations
+    np.testing.assert_array_equal(batch.envs[0].poses, env.poses)

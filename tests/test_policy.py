@@ -48,3 +48,19 @@ def test_action_masking_never_samples_a_masked_move():
     assert (actions >= 4).all() and torch.isfinite(logprobs).all()
     with pytest.raises(ValueError, match="env.action_mask"):
         model(observations(2))
+
+
+def test_a_planner_hint_starts_as_a_logit_bonus_and_is_required():
+    torch.manual_seed(0)
+    model = ColmarPolicy(PolicyConfig(**SMALL, hint="frontier", hint_init=3.0), 32, 8, 10)
+    obs = observations(400)
+    suggested = torch.randint(0, 10, (400,))
+    obs["hint"] = torch.nn.functional.one_hot(suggested, 10).float()
+    with torch.no_grad():
+        probabilities = torch.softmax(model(obs)[0], -1)
+    followed = probabilities.gather(1, suggested[:, None]).mean().item()
+    # e^3 / (e^3 + 9) with the actor head's near-zero initial logits
+    assert followed == pytest.approx(0.69, abs=0.02)
+    del obs["hint"]
+    with pytest.raises(ValueError, match="'hint' observation"):
+        model(obs)

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from colmar.config import from_dict, to_dict
+from colmar.baselines.hints import PlannerHints
 from colmar.errors import ColmarError
 from colmar.train.checkpoint import load_checkpoint
 from colmar.train.config import ExperimentConfig
@@ -27,8 +28,9 @@ def parse_checkpoint_method(method: str) -> tuple[str, str]:
 class CheckpointPolicy:
     """The shared actor of a training checkpoint; every live agent samples from it independently."""
 
-    def __init__(self, path: str, label: str | None = None, greedy: bool = False, adopt_inputs: bool = False):
-        """`adopt_inputs`: episodes run with the sensor, map and observation settings the policy was trained
+    def __init__(self, path: str, label: str | None = None, greedy: bool | None = None, adopt_inputs: bool = False):
+        """`greedy`: act by the argmax instead of sampling (default: as the file says, `export_policy`'s `act`;
+        a training checkpoint samples). `adopt_inputs`: episodes run with the sensor, map and observation settings the policy was trained
         with (`env_config_for`), whatever the caller's; else a caller whose differ gets `check_env_config`'s error."""
         payload = load_checkpoint(path)
         self.adopt_inputs = adopt_inputs
@@ -37,8 +39,9 @@ class CheckpointPolicy:
         self.model = build_policy(self.config).eval()
         self.model.load_state_dict(payload["learner"]["model"])
         self.name = label or f"ckpt:{path}"
-        self.greedy = greedy
+        self.greedy = payload.get("act") == "argmax" if greedy is None else greedy
         self.generator = torch.Generator()
+        self.hints = PlannerHints(self.config.policy.hint) if self.config.policy.hint != "none" else None
 
     def env_config_for(self, config):
         """The env config an episode runs with: `config`, with the trained inputs when `adopt_inputs`."""
@@ -69,9 +72,13 @@ class CheckpointPolicy:
     def reset(self, env, seed: int) -> None:
         self.check_env_config(env.config)
         self.generator.manual_seed(int(np.random.SeedSequence([seed, 0x434B5054]).generate_state(1)[0]))
+        if self.hints:
+            self.hints.reset(env, seed)
 
     def act(self, env, observations: dict) -> dict[str, int]:
         agents = list(env.agents)
         batch = {key: np.stack([observations[agent][key] for agent in agents]) for key in observations[agents[0]]}
+        if self.hints:
+            batch["hint"] = self.hints.suggest(env)
         actions, _, _ = self.model.act(decode_observations(batch), self.generator, greedy=self.greedy)
         return dict(zip(agents, actions.tolist()))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import re
 import time
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -36,14 +37,10 @@ def env_only_rate(config, agent_steps: int, seed: int = 12345) -> dict[str, floa
       scene's in-memory state built before the clock starts);
     - first_use_ms: median ms to build one scene's in-memory state from the on-disk cache (preload);
     - reset_ms: median ms of a reset into a scene already in memory (start views sensed and fused)."""
-    from colmar.env import ReconstructionEnv
-    from colmar.env.batched import BatchedEnvs
     from colmar.env.reconstruction import _SHARED_SCENE_STATE
-    from colmar.scenes.spec import parse_scene_specs
+    from colmar.train.rollouts import batched_envs
 
-    sources = parse_scene_specs(config.scenes.train)
-    envs = BatchedEnvs([ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)],
-                       base_seed=seed)
+    envs = batched_envs(replace(config, train=replace(config.train, seed=seed)))
     _SHARED_SCENE_STATE.clear()  # measure first uses from the disk cache, not from an earlier call
     first_use = envs.envs[0].preload_scenes()
     for env in envs.envs[1:]:

@@ -5,7 +5,8 @@ its own TSDF. Observations come back stacked over (slot, agent) in slot-major or
 A slot whose episode ends is reset within the same step; the final observation is
 kept so the learner can bootstrap a truncated episode with V(final observation).
 Episodes are seeded by (base seed, worker, slot, episode), so any slot's history
-can be replayed.
+can be replayed. With `hint_planners` (policy.hint) every observation also carries
+`hint`, the (N, A) suggestion of that slot's planner for the state it describes.
 """
 
 from __future__ import annotations
@@ -16,11 +17,8 @@ import numpy as np
 
 from colmar.env.reconstruction import REWARD_TERMS, ReconstructionEnv
 
-OBSERVATION_KEYS = ("spatial", "pose", "pose_history")
-
-
 def stack_observations(per_slot: list[dict[str, dict[str, np.ndarray]]], agents: list[str]) -> dict[str, np.ndarray]:
-    keys = per_slot[0][agents[0]].keys()  # OBSERVATION_KEYS, plus action_mask when the env adds it
+    keys = per_slot[0][agents[0]].keys()  # spatial, pose, pose_history; action_mask and hint when present
     return {key: np.stack([obs[agent][key] for obs in per_slot for agent in agents]) for key in keys}
 
 
@@ -46,7 +44,8 @@ class BatchStep:
 
 class BatchedEnvs:
     def __init__(self, envs: list[ReconstructionEnv], base_seed: int = 0, worker_index: int = 0,
-                 reconstruction_metrics: bool = False):
+                 reconstruction_metrics: bool = False, hint_planners: list | None = None):
+        """`hint_planners`: one per slot, each with reset(env, seed) and suggest(env) -> (N, A)."""
         if not envs:
             raise ValueError("BatchedEnvs needs at least one environment")
         agent_counts = {len(env.possible_agents) for env in envs}
@@ -60,6 +59,8 @@ class BatchedEnvs:
         self.reconstruction_metrics = reconstruction_metrics
         self.episode_returns = np.zeros((len(envs), len(self.agents)))
         self._last: list[dict] = [{}] * len(envs)
+        self.hint_planners = hint_planners
+        self._last_hints: list[np.ndarray | None] = [None] * len(envs)
 
     @property
     def num_slots(self) -> int:
@@ -75,7 +76,19 @@ class BatchedEnvs:
         self.episode_seeds[slot] = seed
         self.episode_returns[slot] = 0.0
         observations, _ = self.envs[slot].reset(seed=seed)
+        if self.hint_planners:
+            self.hint_planners[slot].reset(self.envs[slot], seed)
         return observations
+
+    def _with_hints(self, slot: int, observations: dict) -> dict:
+        """Adds each agent's `hint`. An ended episode has no live agent to plan for: its final
+        observation carries the suggestion of its last step."""
+        if not self.hint_planners:
+            return observations
+        env = self.envs[slot]
+        if env.agents:
+            self._last_hints[slot] = self.hint_planners[slot].suggest(env)
+        return {agent: {**obs, "hint": self._last_hints[slot][i]} for i, (agent, obs) in enumerate(observations.items())}
 
     def reset(self, stagger: bool = True) -> dict[str, np.ndarray]:
         """Reset every slot. With `stagger`, slot k first runs k * budget / S random steps so
@@ -86,6 +99,7 @@ class BatchedEnvs:
                 rng = np.random.default_rng(episode_seed(self.base_seed, self.worker_index, slot, 0, STAGGER_STREAM))
                 for _ in range(slot * env.config.budget // (self.num_slots + 1)):
                     self._last[slot] = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})[0]
+            self._last[slot] = self._with_hints(slot, self._last[slot])
         return stack_observations(self._last, self.agents)
 
     def step(self, actions: np.ndarray) -> BatchStep:
@@ -98,6 +112,7 @@ class BatchedEnvs:
         result = BatchStep({}, rewards, terminated, truncated, terms, coverage, frontier)
         for slot, env in enumerate(self.envs):
             observations, reward, term, trunc, infos = env.step(dict(zip(self.agents, actions[slot].tolist())))
+            observations = self._with_hints(slot, observations)
             for i, agent in enumerate(self.agents):
                 rewards[slot, i], terminated[slot, i], truncated[slot, i] = reward[agent], term[agent], trunc[agent]
                 terms[slot, i] = [infos[agent]["reward_terms"][name] for name in REWARD_TERMS]
@@ -110,7 +125,7 @@ class BatchedEnvs:
                 episode.update(episode_reward=float(self.episode_returns[slot].mean()),
                                frontier_ratio=infos[self.agents[0]]["frontier_ratio"], slot=slot)
                 result.finished_episodes.append(episode)
-                observations = self._reset_slot(slot)
+                observations = self._with_hints(slot, self._reset_slot(slot))
             self._last[slot] = observations
         result.observations = stack_observations(self._last, self.agents)
         return result

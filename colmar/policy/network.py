@@ -5,6 +5,10 @@
     current pose (7) ──────────┴─concat─MLP──► h_vec ─┘   [cls, h_sp, h_vec] ──► h
     h ──► actor head: logits over the primitives;   h ──► critic head: V
 
+With `hint` (policy.hint, colmar.baselines.hints) a map-only planner's suggested primitive, one-hot,
+joins the vector token's input and adds a learned prior to the logits (`hint_init` on the suggested primitive at initialisation), so
+the policy can learn to follow the planner where it pays and deviate where it does not.
+
 One set of parameters serves every agent of every environment: the batch
 dimension is (environments x agents). The GRU runs over the pose window only
 and keeps no state between steps. The input ablations zero the masked channels
@@ -32,6 +36,11 @@ class PolicyConfig:
     transformer_heads: int = option(4, "attention heads (must divide hidden_size)", low=1, high=32)
     inputs: str = option("all", "spatial inputs the policy sees (input ablation)", choices=("all", "local", "global"))
     action_masking: bool = option(False, "never pick moves known to collide (needs env.action_mask: true)")
+    hint: str = option("none", "a map-only planner's suggested primitive as an extra input (the planner reads "
+                               "the team map, never ground truth; the policy learns when to follow it)",
+                       choices=("none", "frontier", "greedy"))
+    hint_init: float = option(3.0, "initial logit bonus of the suggested primitive: at 3 with 10 primitives the "
+                                   "untrained policy follows the planner 69 % of the time", low=0.0, high=20.0)
 
 
 def _channel_mask(inputs: str) -> torch.Tensor:
@@ -62,8 +71,13 @@ class ColmarPolicy(nn.Module):
         self.cnn = nn.Sequential(*layers, nn.Flatten(),
                                  _init(nn.Linear(channels * size * size, config.hidden_size), 2 ** 0.5), nn.ReLU())
         self.gru = nn.GRU(POSE_SIZE, config.gru_size, batch_first=True)
-        self.vector_mlp = nn.Sequential(_init(nn.Linear(config.gru_size + POSE_SIZE, config.hidden_size), 2 ** 0.5),
-                                        nn.ReLU())
+        hint_size = num_actions if config.hint != "none" else 0
+        self.vector_mlp = nn.Sequential(
+            _init(nn.Linear(config.gru_size + POSE_SIZE + hint_size, config.hidden_size), 2 ** 0.5), nn.ReLU())
+        self.hint_prior = nn.Linear(num_actions, num_actions, bias=False) if hint_size else None
+        if self.hint_prior is not None:
+            with torch.no_grad():
+                self.hint_prior.weight.copy_(config.hint_init * torch.eye(num_actions))
         self.cls_token = nn.Parameter(torch.zeros(1, 1, config.hidden_size))
         self.modality_embedding = nn.Parameter(torch.zeros(1, 3, config.hidden_size))
         encoder_layer = nn.TransformerEncoderLayer(config.hidden_size, config.transformer_heads,
@@ -81,15 +95,26 @@ class ColmarPolicy(nn.Module):
             spatial = spatial.float() / 255.0
         h_sp = self.cnn(spatial * self.channel_mask)
         _, last_hidden = self.gru(observations["pose_history"])
-        h_vec = self.vector_mlp(torch.cat([last_hidden[-1], observations["pose"]], dim=-1))
+        vector = [last_hidden[-1], observations["pose"]]
+        if self.hint_prior is not None:
+            vector.append(self._hint(observations))
+        h_vec = self.vector_mlp(torch.cat(vector, dim=-1))
         tokens = torch.stack([h_sp, h_vec], dim=1)
         tokens = torch.cat([self.cls_token.expand(len(tokens), -1, -1), tokens], dim=1) + self.modality_embedding
         return self.fusion_norm(self.fusion(tokens)[:, 0])
+
+    def _hint(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        if "hint" not in observations:
+            raise ValueError(f"policy.hint: {self.config.hint} needs the planner's 'hint' observation "
+                             "(colmar.baselines.hints.PlannerHints)")
+        return observations["hint"]
 
     def forward(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         """Logits (B, A) and values (B,)."""
         h = self.features(observations)
         logits = self.actor(h)
+        if self.hint_prior is not None:
+            logits = logits + self.hint_prior(self._hint(observations))
         if self.config.action_masking:
             if "action_mask" not in observations:
                 raise ValueError("policy.action_masking needs the env's action_mask observation (env.action_mask: true)")

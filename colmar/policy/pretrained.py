@@ -3,7 +3,8 @@
 `colmar/policy/pretrained/colmar.pt` holds the weights and the training config of one recorded run
 (its model card, README.md beside it, names the command and commit). `export_policy` writes such a
 file from a training checkpoint: the model and config only (no optimizer), loadable with
-`torch.load(weights_only=True)` like every checkpoint.
+`torch.load(weights_only=True)` like every checkpoint, and how it acts (sampled, as in training, or
+argmax: a deployment choice, recorded in the file).
 """
 
 from __future__ import annotations
@@ -25,9 +26,15 @@ def pretrained_path(name: str = "colmar") -> Path:
     return path
 
 
-def export_policy(checkpoint: str | Path, out: str | Path) -> Path:
+ACTS = ("sample", "argmax")
+
+
+def export_policy(checkpoint: str | Path, out: str | Path, act: str = "sample") -> Path:
     """Write the model and config of training checkpoint `checkpoint` (a file, or a run directory: its
-    latest) to `out`, atomically."""
+    latest) to `out`, atomically. `act` is how the policy file picks actions wherever it runs: `sample`
+    from its categorical distribution (as in training), or its `argmax`."""
+    if act not in ACTS:
+        raise ColmarError(f"act {act!r}: expected one of {', '.join(ACTS)}")
     import os
     import tempfile
 
@@ -40,7 +47,7 @@ def export_policy(checkpoint: str | Path, out: str | Path) -> Path:
         source = latest_checkpoint(source)
     payload = load_checkpoint(source)
     slim = {"format": FORMAT, "config": payload["config"], "iteration": payload["iteration"],
-            "env_steps": payload["env_steps"], "learner": {"model": payload["learner"]["model"]}}
+            "env_steps": payload["env_steps"], "learner": {"model": payload["learner"]["model"]}, "act": act}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")

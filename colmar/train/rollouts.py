@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from colmar.baselines import make_policy
+from colmar.baselines.hints import PlannerHints
 from colmar.env import ReconstructionEnv
 from colmar.env.batched import BatchedEnvs
 from colmar.env.primitives import num_primitives
@@ -30,6 +32,15 @@ def build_policy(config: ExperimentConfig) -> ColmarPolicy:
         raise ConfigError("policy.action_masking: true needs env.action_mask: true (the mask is an observation)")
     return ColmarPolicy(config.policy, config.env.observation.map_size, config.env.observation.pose_history,
                         num_primitives(config.env.stay_action))
+
+
+def batched_envs(config: ExperimentConfig, worker_index: int = 0, **options) -> BatchedEnvs:
+    """The S scene slots of one rollout worker, each with its planner when the policy takes hints."""
+    sources = parse_scene_specs(config.scenes.train)
+    envs = [ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)]
+    planners = [PlannerHints(config.policy.hint) for _ in envs] if config.policy.hint != "none" else None
+    return BatchedEnvs(envs, base_seed=config.train.seed, worker_index=worker_index, hint_planners=planners,
+                       **options)
 
 
 def encode_spatial(spatial: np.ndarray) -> np.ndarray:
@@ -78,26 +89,26 @@ class RolloutCollector:
     def __init__(self, config: ExperimentConfig, worker_index: int = 0):
         torch.set_num_threads(config.train.torch_threads)
         self.config, self.worker_index = config, worker_index
-        sources = parse_scene_specs(config.scenes.train)
-        envs = [ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)]
+        self.envs = batched_envs(config, worker_index)
         if config.train.preload_scenes:
-            for env in envs:
+            for env in self.envs.envs:
                 env.preload_scenes()
-        self.envs = BatchedEnvs(envs, base_seed=config.train.seed, worker_index=worker_index)
         self.model = build_policy(config).eval()
         self.policy_version = -1
         self.generator = torch.Generator().manual_seed(config.train.seed * 1_000_003 + worker_index)
         self.observations = self.envs.reset()
+        # A teacher that is the hint's planner is already run for every observation: its action is the hint.
+        self.teacher_is_hint = config.teacher.method == config.policy.hint != "none"
         self.teachers = None
-        if config.teacher.method != "none":
-            from colmar.baselines import make_policy
-
-            self.teachers = [make_policy(config.teacher.method) for _ in envs]
+        if config.teacher.method != "none" and not self.teacher_is_hint:
+            self.teachers = [make_policy(config.teacher.method) for _ in self.envs.envs]
             for slot, teacher in enumerate(self.teachers):
-                teacher.reset(envs[slot], self.envs.episode_seeds[slot])
+                teacher.reset(self.envs.envs[slot], self.envs.episode_seeds[slot])
 
     def _teacher_actions(self) -> np.ndarray:
         """(S*N,) what each slot's teacher would do in the env's current state (it reads, never steps, the env)."""
+        if self.teacher_is_hint:
+            return self.observations["hint"].argmax(-1)
         agents = self.envs.agents
         with stage("teacher"):
             return np.array([teacher.act(env, None)[agent] for teacher, env in zip(self.teachers, self.envs.envs)
@@ -125,14 +136,15 @@ class RolloutCollector:
         truncated = np.zeros((steps, width), bool)
         terms = np.zeros((steps, width, len(REWARD_TERMS)), np.float32)
         coverage, frontier = np.zeros((steps, slots)), np.zeros((steps, slots))
-        teacher_actions = np.zeros((steps, width), np.int64) if self.teachers else None
+        with_teacher = self.teachers is not None or self.teacher_is_hint
+        teacher_actions = np.zeros((steps, width), np.int64) if with_teacher else None
         episodes: list[dict] = []
         for t in range(steps):
             with stage("pack"):
                 for key, value in self.observations.items():
                     stored[key].append(encode_spatial(value) if key == "spatial" else value.astype(np.float32))
             actions[t], arrays["logprobs"][t], arrays["values"][t] = self._act(self.observations)
-            if self.teachers:
+            if with_teacher:
                 teacher_actions[t] = self._teacher_actions()
             result = self.envs.step(actions[t].reshape(slots, agents))
             if self.teachers:
