@@ -373,6 +373,8 @@ def test_a_missing_shipped_policy_is_one_clear_error(tmp_path, monkeypatch, caps
 
 def test_export_policy_keeps_weights_and_config_only(tmp_path, capsys):
     from colmar.baselines.learned import CheckpointPolicy
+    from colmar.env import ReconstructionEnv
+    from colmar.train.rollouts import decode_observations
 
     run = tmp_path / "run"
     ci = Path(__file__).resolve().parents[1] / "configs" / "ci.yaml"
@@ -386,4 +388,15 @@ def test_export_policy_keeps_weights_and_config_only(tmp_path, capsys):
     for key, value in full["learner"]["model"].items():
         assert torch.equal(payload["learner"]["model"][key], value)
     assert out.stat().st_size < sorted((run / "checkpoints").glob("*.pt"))[-1].stat().st_size
-    CheckpointPolicy(str(out), "exported")  # loads as a policy
+    assert not CheckpointPolicy(str(out), "exported").greedy  # loads as a policy that samples, as in training
+    argmax = tmp_path / "argmax.pt"
+    assert main(["export-policy", str(run), "--out", str(argmax), "--act", "argmax"]) == 0
+    assert "acts by argmax" in capsys.readouterr().out
+    policy = CheckpointPolicy(str(argmax))
+    env = ReconstructionEnv("procedural:0", policy.config.env)
+    observations, _ = env.reset(seed=4)
+    policy.reset(env, 4)
+    batch = decode_observations({key: np.stack([observations[a][key] for a in env.agents])
+                                 for key in observations[env.agents[0]]})
+    most_likely = policy.model(batch)[0].argmax(-1).tolist()
+    assert [policy.act(env, observations)[agent] for agent in env.agents] == most_likely

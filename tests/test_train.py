@@ -302,3 +302,14 @@ def test_a_failed_checkpoint_write_is_one_line_and_leaves_the_previous_one_to_re
     monkeypatch.setattr(torch, "save", real_save)
     assert main(["train", "--resume", str(run), "--quiet"]) == 0
     assert [row["iteration"] for row in read_metrics(run)] == [1, 2, 3, 4]
+
+
+def test_a_teacher_that_is_the_hint_planner_reads_its_actions_from_the_hint():
+    from colmar.train.rollouts import RolloutCollector
+
+    collector = RolloutCollector(ci_config("policy.hint=frontier", "teacher.method=frontier", "train.slots_per_worker=2"))
+    assert collector.teachers is None  # the planner is not run a second time
+    fragment = collector.collect(6)
+    hints = fragment.observations["hint"]
+    assert hints.shape[:2] == fragment.actions.shape and (hints.sum(-1) == 1).all()
+    assert (fragment.teacher_actions == hints.argmax(-1)).all()
