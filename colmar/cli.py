@@ -122,7 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     generate = scene_commands.add_parser("generate", help="write a procedural scene as a PLY mesh")
     generate.add_argument("--seed", type=int, required=True)
     generate.add_argument("--rooms", type=int, default=None, help="number of rooms (default: drawn from the seed, 2-8)")
-    generate.add_argument("--out", required=True, help="output .ply path")
+    generate.add_argument("--out", required=True, help="the mesh file to write; its extension picks the format "
+                                                       "(.ply, .obj, .glb, .off, .stl)")
+    generate.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     generate.set_defaults(handler=_scenes_generate)
 
     bench = commands.add_parser("bench", help="measure speed (prints a table; --json adds one JSON line)")
@@ -381,9 +383,9 @@ def _check_negative_axis_form(argv: list[str]) -> None:
 
 
 def _scenes_info(args) -> int:
-    from colmar.scenes.spec import parse_scene_spec
+    from colmar.scenes.spec import parse_scene_specs
 
-    sources = parse_scene_spec(args.scene, args.up_axis, args.scale)
+    sources = parse_scene_specs(args.scene, args.up_axis, args.scale)
     infos = [source.load().info() for source in sources]
     if args.json:
         print(jsonout.dumps(infos[0] if len(infos) == 1 else infos))
@@ -402,13 +404,13 @@ def _scenes_prepare(args) -> int:
     from colmar.config import load_config
     from colmar.errors import ConfigError
     from colmar.scenes.prepare import prepare_with_progress
-    from colmar.scenes.spec import parse_scene_spec
+    from colmar.scenes.spec import parse_scene_specs
     from colmar.train.config import ExperimentConfig
 
     if args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: need at least 1")
     config = load_config(ExperimentConfig, args.config, args.overrides)
-    sources = parse_scene_spec(args.scene, args.up_axis, args.scale)
+    sources = parse_scene_specs(args.scene, args.up_axis, args.scale)
     summaries = prepare_with_progress(sources, config.env, args.workers)
     for summary in summaries:
         if args.json:
@@ -442,14 +444,23 @@ def _scenes_generate(args) -> int:
 
     from colmar.scenes.procedural import generate_procedural_mesh
 
-    if Path(args.out).is_dir():
-        raise ColmarError(f"--out {args.out}: a folder; give the .ply file to write")
-    _check_output_folder(Path(args.out).parent, "--out")
+    out = Path(args.out)
+    if out.is_dir():
+        raise ColmarError(f"--out {out}: a folder; give the mesh file to write")
+    formats = {".ply", ".obj", ".glb", ".off", ".stl"}
+    if out.suffix.lower() not in formats:
+        raise ColmarError(f"--out {out}: unknown mesh format {out.suffix or '(no extension)'!r}; use one of "
+                          f"{', '.join(sorted(formats))}")
+    if out.exists() and not args.overwrite:
+        raise ColmarError(f"--out {out}: already exists; pass --overwrite to replace it")
+    _check_output_folder(out.parent, "--out")
     mesh = generate_procedural_mesh(args.seed, n_rooms=args.rooms)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    with open(args.out, "wb") as handle:
-        handle.write(trimesh.exchange.ply.export_ply(mesh, encoding="binary"))
-    print(f"wrote {args.out}: {len(mesh.faces):,} triangles")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    data = trimesh.exchange.export.export_mesh(mesh, None, file_type=out.suffix.lower()[1:])
+    partial = out.with_name(f".{out.name}.partial")  # renamed when complete: never a half-written mesh
+    partial.write_bytes(data if isinstance(data, bytes) else data.encode())
+    os.replace(partial, out)
+    print(f"wrote {out}: {len(mesh.faces):,} triangles")
     return 0
 
 
@@ -491,14 +502,14 @@ def _rollout(args) -> int:
     from colmar.env import EnvConfig
     from colmar.progress import progress_bar
     from colmar.rollout import run_episode
-    from colmar.scenes.spec import parse_scene_spec
+    from colmar.scenes.spec import parse_one_scene
 
     _check_output_folder(args.save_episode, "--save-episode", "episode.json", args.overwrite)
     _check_output_folder(args.figures, "--figures")
     reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
     overrides = [*args.overrides, f"num_agents={args.agents}", f"budget={args.budget}"]
     config = load_config(EnvConfig, None, overrides)
-    source = parse_scene_spec(args.scene, args.up_axis, args.scale)[0]
+    source = parse_one_scene(args.scene, "rollout", args.up_axis, args.scale)
     with progress_bar() as progress:
         task = progress.add_task(f"{args.method} on {source.name}", total=config.budget)
         row = run_episode(args.method, [source], config, args.seed, lambda: progress.advance(task),

@@ -108,6 +108,8 @@ def submit(args) -> int:
     from services.jobs import make_spec
 
     reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
+    if not args.timeout > 0:
+        raise ColmarError(f"--timeout {args.timeout:g}: seconds --wait waits must be positive")
     env = to_dict(load_config(EnvConfig, None, list(args.overrides)))
     spec = make_spec(args.methods, args.scenes, args.agents, args.budget, args.seeds, env,
                      "all" if args.reconstruct else "none", args.splat_iterations, args.workers)

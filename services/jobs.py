@@ -167,7 +167,7 @@ def make_spec(methods, scenes: str, agents, budgets, seeds, env: dict, reconstru
 
     `reconstruct`: which methods get a 3DGS fit of their first episode: none, all, or checkpoints
     (the learned policies, `ckpt:` methods and the shipped `colmar`: what a training run wants to follow)."""
-    from colmar.eval.protocol import parse_int_list, parse_methods, parse_scenes, parse_seeds
+    from colmar.eval.protocol import parse_agents, parse_budgets, parse_methods, parse_scenes, parse_seeds
 
     # Labels are taken before paths become absolute, so `ckpt:runs/x.pt` keeps its short name.
     methods = [absolute_method(m) for m in parse_methods(methods)]
@@ -179,7 +179,7 @@ def make_spec(methods, scenes: str, agents, budgets, seeds, env: dict, reconstru
         raise ColmarError(f"--splat-iterations must be >= 1, got {splat_iterations}")
     if workers < 0:
         raise ColmarError(f"--workers must be >= 0, got {workers}")
-    return JobSpec(methods=methods, scenes=absolute_scene_spec(scenes), agents=parse_int_list(agents, "--agents"),
-                   budgets=parse_int_list(budgets, "--budget"), seeds=parse_seeds(seeds), env=env,
+    return JobSpec(methods=methods, scenes=absolute_scene_spec(scenes), agents=parse_agents(agents),
+                   budgets=parse_budgets(budgets), seeds=parse_seeds(seeds), env=env,
                    reconstruct=fitted, splat_iterations=splat_iterations, workers=workers,
                    origin=origin or {})

@@ -298,4 +298,4 @@ def test_cli_generate_rejects_bad_rooms_and_seeds_with_one_line(flags, message, 
 
 def test_cli_generate_into_a_folder_is_a_one_line_error(tmp_path, capsys):
     assert main(["scenes", "generate", "--seed", "1", "--rooms", "1", "--out", str(tmp_path)]) == 2
-    assert capsys.readouterr().err.strip() == f"colmar: error: --out {tmp_path}: a folder; give the .ply file to write"
+    assert capsys.readouterr().err.strip() == f"colmar: error: --out {tmp_path}: a folder; give the mesh file to write"

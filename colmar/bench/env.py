@@ -57,10 +57,10 @@ def run_env_benchmark(args) -> int:
     from colmar.baselines import RandomPolicy
     from colmar.config import load_config
     from colmar.env import EnvConfig, ReconstructionEnv
-    from colmar.scenes.spec import parse_scene_spec
+    from colmar.scenes.spec import parse_one_scene
 
     config = load_config(EnvConfig, None, [f"num_agents={args.agents}", f"budget={args.steps}"])
-    env = ReconstructionEnv(parse_scene_spec(args.scene, args.up_axis, args.scale)[:1], config)
+    env = ReconstructionEnv([parse_one_scene(args.scene, "bench env", args.up_axis, args.scale)], config)
     policy = RandomPolicy()
     observations, _ = env.reset(seed=0)
     policy.reset(env, 0)

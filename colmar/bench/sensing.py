@@ -19,9 +19,9 @@ def run_sensing_benchmark(args) -> int:
     from colmar.geometry import PinholeCamera, extrinsic_matrices
     from colmar.mapping.occupancy import OccupancyGrid
     from colmar.mapping.tsdf import TSDFConfig, TSDFMap
-    from colmar.scenes.spec import parse_scene_spec
+    from colmar.scenes.spec import parse_one_scene
 
-    scene = parse_scene_spec(args.scene, args.up_axis, args.scale)[0].load()
+    scene = parse_one_scene(args.scene, "bench sensing", args.up_axis, args.scale).load()
     camera = PinholeCamera(args.resolution, args.resolution, 90.0, 8.0)
     config = TSDFConfig()
     tsdf, occupancy = TSDFMap(config), OccupancyGrid(scene.grid)

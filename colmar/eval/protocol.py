@@ -23,7 +23,7 @@ import csv
 import json
 import re
 import sys
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -66,13 +66,38 @@ def parse_int_list(text: str | int | Sequence[int], what: str) -> list[int]:
         return [text]
     if not isinstance(text, str):
         return _without_repeats([int(v) for v in text], what)
+    if not text.strip():
+        raise ColmarError(f"{what}: empty list")
     try:
-        values = [int(part) for part in text.split(",") if part.strip()]
+        values = [int(part) for part in text.split(",")]  # '1,,2' or '1,' is a typo, not a list of two
     except ValueError:
         raise ColmarError(f"{what}: expected integers separated by commas, got {text!r}") from None
-    if not values:
-        raise ColmarError(f"{what}: empty list")
     return _without_repeats(values, what)
+
+
+def _bounds(name: str) -> tuple[int, int | None]:
+    spec = next(f for f in fields(EnvConfig) if f.name == name).metadata
+    return spec["low"], spec["high"]
+
+
+def parse_agents(text: str | int | Sequence[int]) -> list[int]:
+    """Team sizes N, within env.num_agents' bounds."""
+    low, high = _bounds("num_agents")
+    agents = parse_int_list(text, "--agents")
+    for n in agents:
+        if not low <= n <= high:
+            raise ColmarError(f"--agents: team sizes must be {low}-{high}, got {n}")
+    return agents
+
+
+def parse_budgets(text: str | int | Sequence[int]) -> list[int]:
+    """Budgets T, steps per agent, within env.budget's bounds."""
+    low, _ = _bounds("budget")
+    budgets = parse_int_list(text, "--budget")
+    for t in budgets:
+        if t < low:
+            raise ColmarError(f"--budget: budgets must be >= {low}, got {t}")
+    return budgets
 
 
 def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
@@ -90,9 +115,11 @@ def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
 
 
 def parse_methods(text: str | Sequence[str]) -> list[str]:
-    methods = [m.strip() for m in text.split(",") if m.strip()] if isinstance(text, str) else list(text)
-    if not methods:
+    methods = [m.strip() for m in text.split(",")] if isinstance(text, str) else list(text)
+    if not methods or methods == [""]:
         raise ColmarError("--methods: empty list")
+    if "" in methods:
+        raise ColmarError(f"--methods: an empty item in {text!r}")
     for method in methods:
         check_method(method)
     _without_repeats(methods, "--methods")
@@ -402,18 +429,12 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
     """Run the protocol and write its files; returns {"paths": ..., "summary": ..., "rows": ...}."""
     methods = parse_methods(methods)
     sources = parse_scenes(scenes)
-    agents = parse_int_list(agents, "--agents")
-    budgets = parse_int_list(budgets, "--budget")
+    agents = parse_agents(agents)
+    budgets = parse_budgets(budgets)
     seeds = parse_seeds(seeds)
     if workers < 0:
         raise ColmarError(f"--workers must be >= 0, got {workers}")
     base = config if config is not None else EnvConfig()
-    for n in agents:
-        if not 1 <= n <= 8:
-            raise ColmarError(f"--agents: team sizes must be 1-8, got {n}")
-    for t in budgets:
-        if t < 1:
-            raise ColmarError(f"--budget: budgets must be >= 1, got {t}")
     methods_info = {method: method_info(method) for method in methods}
     for method in methods:
         if method.startswith("ckpt:"):  # its input mismatch stops the run here, not after the baselines ran

@@ -50,8 +50,10 @@ def read_mesh(path: str | Path) -> trimesh.Trimesh:
     except Exception as error:  # trimesh raises many types for corrupt files
         raise SceneError(f"{path}: cannot read mesh: corrupt, truncated or not a mesh file "
                          f"({type(error).__name__}: {error})") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) == 0:
-        raise SceneError(f"{path}: mesh is empty (no triangles)")
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.vertices) == 0:
+        raise SceneError(f"{path}: not a mesh: no vertices found (is it really a {path.suffix or 'mesh'} file?)")
+    if len(mesh.faces) == 0:
+        raise SceneError(f"{path}: mesh is empty ({len(mesh.vertices):,} vertices, no triangles)")
     if not np.isfinite(mesh.vertices).all():
         raise SceneError(f"{path}: mesh has non-finite vertex coordinates")
     return mesh

@@ -134,6 +134,16 @@ def parse_scene_specs(specs: str, up_axis: str | None = None, scale: float | Non
     return [source for spec in specs.split(",") if spec.strip() for source in parse_scene_spec(spec, up_axis, scale)]
 
 
+def parse_one_scene(spec: str, command: str, up_axis: str | None = None, scale: float | None = None) -> SceneSource:
+    """The one scene of a command that runs one (`rollout`, `bench env`); a spec naming several is refused."""
+    sources = parse_scene_specs(spec, up_axis, scale)
+    if len(sources) != 1:
+        raise SceneError(f"--scene {spec}: names {len(sources)} scenes; `colmar {command}` runs one (e.g. "
+                         f"--scene {sources[0].name if sources else 'procedural:0'}); `colmar evaluate --scenes` "
+                         f"takes a list")
+    return sources[0]
+
+
 @lru_cache(maxsize=8)
 def load_scene(source: SceneSource, params: SceneParams = SceneParams()) -> Scene:
     """Build (and keep the last few of) the scenes that sources name; assets are cached on disk too."""

@@ -254,9 +254,12 @@ class Trainer:
                         handle.write(jsonout.dumps(metrics) + "\n")
                     tracker.log(metrics, step=self.iteration)
                     logged.append(metrics)
-                    reward = metrics["episode_reward_mean"]
-                    status = (f"{metrics['env_steps_per_s']:.0f} env-steps/s  reward "
-                              f"{'-' if reward is None else f'{reward:.2f}'}  coverage {metrics['map_quality_mean']:.1f}%")
+                    reward, final = metrics["episode_reward_mean"], metrics["episode_coverage_mean"]
+                    # Final coverage of the episodes that ended in this iteration; the map's mean over its steps.
+                    status = (f"{metrics['env_steps_per_s']:.0f} env-steps/s  episode reward "
+                              f"{'-' if reward is None else f'{reward:.2f}'}  final coverage "
+                              f"{'-' if final is None else f'{final:.1f}%'}  "
+                              f"map mid-episode {metrics['map_quality_mean']:.1f}%")
                     progress.update(task, completed=self.iteration, status=status)
                     if plain_line_due(progress, show_progress, self.iteration, total):
                         print(f"iteration {self.iteration}/{total}: {status}", file=sys.stderr, flush=True)

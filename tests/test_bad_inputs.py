@@ -1,0 +1,78 @@
+"""The bad-input sweep (issue 19 B): each bad input through the CLI gives one clear line naming the
+value, exit code 2, and leaves nothing written."""
+
+from pathlib import Path
+
+import pytest
+import trimesh
+
+from colmar.cli import main
+
+EVAL = ["evaluate", "--methods", "random", "--scenes", "procedural:3:rooms=1", "--seeds", "1", "--quiet"]
+SUBMIT = ["service", "submit", "--methods", "random", "--scenes", "procedural:3:rooms=1", "--seeds", "1"]
+
+
+def one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    return err
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--agents", "1,,2"], "--agents: expected integers separated by commas, got '1,,2'"),
+    (["--agents", "2,"], "--agents: expected integers separated by commas, got '2,'"),
+    (["--agents", "0"], "--agents: team sizes must be 1-8, got 0"),
+    (["--agents", "100"], "--agents: team sizes must be 1-8, got 100"),
+    (["--budget", "0"], "--budget: budgets must be >= 1, got 0"),
+    (["--budget", "-1"], "--budget: budgets must be >= 1, got -1"),
+    (["--methods", "random,,greedy"], "--methods: an empty item in 'random,,greedy'"),
+])
+def test_evaluate_and_service_submit_share_one_rule_for_lists_and_ranges(args, message, tmp_path, capsys):
+    out = tmp_path / "ev"
+    assert main([*EVAL, "--out", str(out), *args]) == 2
+    assert message in one_line_error(capsys)
+    assert not out.exists()
+    # The service refuses the same spec at submit, before it looks for a cluster or queues anything.
+    assert main([*SUBMIT, "--address", "127.0.0.1:1", *args]) == 2
+    assert message in one_line_error(capsys)
+
+
+def test_service_submit_refuses_a_timeout_that_is_not_positive(capsys):
+    assert main([*SUBMIT, "--address", "127.0.0.1:1", "--wait", "--timeout", "-1"]) == 2
+    assert "--timeout -1: seconds --wait waits must be positive" in one_line_error(capsys)
+
+
+def test_a_command_that_runs_one_scene_refuses_a_list(capsys):
+    assert main(["rollout", "--scene", "procedural-eval:2", "--budget", "2"]) == 2
+    assert "--scene procedural-eval:2: names 2 scenes; `colmar rollout` runs one" in one_line_error(capsys)
+    assert main(["rollout", "--scene", "procedural:1,procedural:2", "--budget", "2"]) == 2
+    assert "names 2 scenes" in one_line_error(capsys)
+
+
+def test_scenes_info_takes_the_same_lists_as_evaluate(capsys):
+    assert main(["scenes", "info", "procedural:1:rooms=1,procedural:2:rooms=1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] + ":" + line.split(":")[1] for line in out] == ["procedural:1", "procedural:2"]
+
+
+def test_scenes_generate_writes_the_format_its_extension_names_and_never_overwrites(tmp_path, capsys):
+    obj = tmp_path / "gen.obj"
+    assert main(["scenes", "generate", "--seed", "3", "--rooms", "1", "--out", str(obj)]) == 0
+    assert obj.read_text().lstrip().startswith(("#", "v "))  # OBJ text, not PLY bytes
+    assert len(trimesh.load(obj, file_type="obj", force="mesh").faces) > 0
+    before = obj.read_bytes()
+    assert main(["scenes", "generate", "--seed", "4", "--out", str(obj)]) == 2
+    assert f"--out {obj}: already exists; pass --overwrite" in one_line_error(capsys)
+    assert obj.read_bytes() == before
+    assert main(["scenes", "generate", "--seed", "4", "--rooms", "1", "--out", str(obj), "--overwrite"]) == 0
+    assert obj.read_bytes() != before
+    assert main(["scenes", "generate", "--seed", "3", "--out", str(tmp_path / "gen.xyz")]) == 2
+    assert "unknown mesh format '.xyz'" in one_line_error(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gen.obj"]  # no partial file left behind
+
+
+def test_a_text_file_named_obj_is_not_a_mesh(tmp_path, capsys):
+    fake = tmp_path / "notes.obj"
+    fake.write_text("shopping list\nmilk\n")
+    assert main(["scenes", "info", str(fake)]) == 2
+    assert f"{fake}: not a mesh: no vertices found" in one_line_error(capsys)
