@@ -9,10 +9,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from pathlib import Path
 
 from colmar import jsonout
-from colmar.errors import ColmarError
+from colmar.errors import ColmarError, SceneWarning
 
 EPILOG = """\
 scene specs (rollout/bench --scene, evaluate/service submit --scenes, scenes info SPEC):
@@ -604,9 +605,25 @@ def _demo(args) -> int:
     return run_demo(args)
 
 
+def _print_scene_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    if issubclass(category, SceneWarning):
+        print(f"colmar: warning: {message}", file=sys.stderr)
+    else:
+        _default_showwarning(message, category, filename, lineno, file, line)
+
+
+_default_showwarning = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     parser = build_parser()
+    with warnings.catch_warnings():
+        warnings.showwarning = _print_scene_warning  # restored when the command returns
+        return _run(parser, argv)
+
+
+def _run(parser: argparse.ArgumentParser, argv: list[str]) -> int:
     try:
         _check_negative_axis_form(argv)
         args, extra = parser.parse_known_args(argv)

@@ -9,6 +9,10 @@ class SceneError(ColmarError):
     """A scene spec, mesh file or scene asset is missing, unreadable or unusable."""
 
 
+class SceneWarning(UserWarning):
+    """A scene that loads but looks wrong (e.g. its up axis); the CLI prints it as one line."""
+
+
 class ConfigError(ColmarError):
     """A config file or override has an unknown key, a wrong type or a bad value; `key` is the key
     path at fault where one is (load_config then names the file or override that set it)."""

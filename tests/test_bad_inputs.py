@@ -3,6 +3,7 @@ value, exit code 2, and leaves nothing written."""
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import trimesh
 
@@ -76,3 +77,30 @@ def test_a_text_file_named_obj_is_not_a_mesh(tmp_path, capsys):
     fake.write_text("shopping list\nmilk\n")
     assert main(["scenes", "info", str(fake)]) == 2
     assert f"{fake}: not a mesh: no vertices found" in one_line_error(capsys)
+
+
+@pytest.mark.parametrize("side, message", [
+    (5000.0, "5,000.0 x 5,000.0 x 3,000.0 m is too large for an indoor scene (at most 100 m a side); a mesh in "
+             "millimetres needs --scale 0.001"),
+    (80.0, "80.0 x 80.0 x 48.0 m makes"),
+])
+def test_a_mesh_in_the_wrong_units_is_refused_before_anything_is_allocated(side, message, tmp_path, capsys):
+    huge = tmp_path / "room.ply"
+    trimesh.creation.box(extents=(side, side, 0.6 * side)).export(huge)
+    assert main(["scenes", "info", str(huge)]) == 2
+    assert message in one_line_error(capsys)
+
+
+def test_a_wrong_up_axis_is_named_in_one_warning_line(tmp_path, capsys):
+    from colmar.scenes.procedural import generate_procedural_mesh
+
+    y_up = tmp_path / "room.ply"
+    mesh = generate_procedural_mesh(5, n_rooms=2)
+    mesh.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))  # z-up -> y-up
+    mesh.export(y_up)
+    assert main(["scenes", "info", str(y_up), "--up-axis", "z"]) == 0
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith(f"colmar: warning: {y_up}: up axis z looks wrong")
+    assert "the mesh looks y-up (--up-axis y" in err
+    assert main(["scenes", "info", str(y_up), "--up-axis", "y"]) == 0
+    assert capsys.readouterr().err == ""

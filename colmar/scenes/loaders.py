@@ -6,12 +6,13 @@ floor at z = 0, and turns library exceptions into a `SceneError` naming the file
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 import trimesh
 
-from colmar.errors import SceneError
+from colmar.errors import SceneError, SceneWarning
 
 UP_AXES = ("x", "-x", "y", "-y", "z", "-z")
 MESH_SUFFIXES = (".ply", ".obj", ".glb", ".gltf", ".off", ".stl")
@@ -85,8 +86,34 @@ def normalize_mesh(mesh: trimesh.Trimesh, up_axis: str = "z", scale: float = 1.0
     return trimesh.Trimesh(vertices=vertices, faces=np.asarray(mesh.faces), vertex_colors=colors, process=False)
 
 
+def axis_aligned_areas(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(3,) m^2 of faces whose normal lies within 25 deg of the x, y and z axis (either sign)."""
+    normals, areas = mesh.face_normals, mesh.area_faces
+    return np.array([areas[np.abs(normals[:, k]) > 0.9].sum() for k in range(3)])
+
+
+def up_axis_doubt(mesh: trimesh.Trimesh, up_axis: str) -> str | None:
+    """Why `up_axis` looks wrong for this room, or None. Floor, ceiling and the tops of furniture face
+    along the up axis and outweigh the walls facing along either horizontal axis (measured on the
+    shared rooms, y-up: 57 vs 49 and 34 m^2; 51 vs 36 and 18 m^2). A corridor narrower than it is tall
+    can fool this: it is a warning, not a refusal. The sign of the axis cannot be told this way."""
+    areas = axis_aligned_areas(mesh)
+    claimed = "xyz".index(normalize_up_axis(up_axis)[-1])
+    likely = int(np.argmax(areas))
+    if likely == claimed or areas[likely] < 1.1 * areas[claimed]:
+        return None
+    axis = "xyz"[likely]
+    return (f"up axis {up_axis} looks wrong: {areas[likely]:.0f} m^2 of its surface faces along {axis} against "
+            f"{areas[claimed]:.0f} m^2 along {up_axis.lstrip('-')}, as floors and ceilings do; the mesh looks "
+            f"{axis}-up (--up-axis {axis}, or --up-axis=-{axis} if it is upside down)")
+
+
 def load_mesh_file(path: str | Path, up_axis: str = "z", scale: float = 1.0) -> trimesh.Trimesh:
-    return normalize_mesh(read_mesh(path), up_axis, scale)
+    mesh = read_mesh(path)
+    doubt = up_axis_doubt(mesh, up_axis)
+    if doubt:
+        warnings.warn(f"{path}: {doubt}", SceneWarning, stacklevel=2)
+    return normalize_mesh(mesh, up_axis, scale)
 
 
 def is_replica_folder(path: Path) -> bool:

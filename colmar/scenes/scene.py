@@ -27,6 +27,23 @@ class SceneParams:
     gt_seed: int = 0
 
 
+MAX_EXTENT_M = 100.0  # a side longer than this is not one indoor scene (a mesh in mm or cm, most likely)
+MAX_GRID_CELLS = 30_000_000  # occupancy cells; the flight volume and maps are built over all of them
+
+
+def check_scene_size(name: str, bounds: np.ndarray, cell_size: float) -> None:
+    """Before anything is allocated from the bounds: a one-line SceneError for a scene far too large."""
+    extent = bounds[1] - bounds[0]
+    size = " x ".join(f"{side:,.1f}" for side in extent)
+    if extent.max() > MAX_EXTENT_M:
+        raise SceneError(f"{name}: {size} m is too large for an indoor scene (at most {MAX_EXTENT_M:.0f} m a side); "
+                         f"a mesh in millimetres needs --scale 0.001, in centimetres --scale 0.01")
+    cells = int(np.prod(np.ceil(extent / cell_size) + 2))
+    if cells > MAX_GRID_CELLS:
+        raise SceneError(f"{name}: {size} m makes {cells:,} occupancy cells of {cell_size} m (at most "
+                         f"{MAX_GRID_CELLS:,}); check its units (--scale) or use a coarser env.map.cell_size")
+
+
 class Scene:
     """Everything about one environment that does not change during an episode."""
 
@@ -38,6 +55,7 @@ class Scene:
         self.mesh = mesh
         self.params = params
         self.bounds = np.asarray(mesh.bounds, dtype=np.float64)
+        check_scene_size(name, self.bounds, params.cell_size)
         colors = mesh.visual.vertex_colors if mesh.visual.kind == "vertex" else None
         if colors is None:
             colors = np.full((len(mesh.vertices), 4), 180, dtype=np.uint8)
