@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import socket
 import time
 
 from colmar import jsonout
@@ -17,6 +18,22 @@ from colmar.errors import ColmarError
 
 NO_CLUSTER_HINT = ("start one with `ray start --head --dashboard-host=127.0.0.1` (the service lives as long as the "
                    "cluster), or pass --address")
+
+
+CONNECT_TIMEOUT_S = 5.0
+
+
+def _check_reachable(address: str) -> None:
+    """A named HOST:PORT must accept a TCP connection within CONNECT_TIMEOUT_S: ray.init would otherwise
+    retry for minutes, deaf to Ctrl-C, printing only its C++ lines."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        raise ColmarError(f"--address {address!r}: expected HOST:PORT (e.g. 127.0.0.1:6379)")
+    try:
+        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as error:
+        raise ColmarError(f"no Ray cluster answers at {address} ({error.strerror or type(error).__name__} within "
+                          f"{CONNECT_TIMEOUT_S:.0f} s); {NO_CLUSTER_HINT}") from None
 
 
 def connect_cluster(address: str | None) -> None:
@@ -29,6 +46,8 @@ def connect_cluster(address: str | None) -> None:
     if ray.is_initialized():
         return
     address = address or os.environ.get("RAY_ADDRESS") or "auto"
+    if address != "auto":
+        _check_reachable(address)
     try:
         ray.init(address=address, namespace=NAMESPACE, log_to_driver=False, logging_level=logging.WARNING)
     except ConnectionError as error:

@@ -104,3 +104,14 @@ def test_a_wrong_up_axis_is_named_in_one_warning_line(tmp_path, capsys):
     assert "the mesh looks y-up (--up-axis y" in err
     assert main(["scenes", "info", str(y_up), "--up-axis", "y"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_a_named_address_where_no_ray_answers_is_one_line_within_seconds(capsys):
+    import time
+
+    started = time.monotonic()
+    assert main(["service", "status", "--address", "127.0.0.1:1"]) == 2
+    assert "no Ray cluster answers at 127.0.0.1:1" in one_line_error(capsys)
+    assert time.monotonic() - started < 10
+    assert main(["service", "status", "--address", "nonsense"]) == 2
+    assert "--address 'nonsense': expected HOST:PORT" in one_line_error(capsys)
