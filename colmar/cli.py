@@ -153,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("overrides", nargs="*", metavar="key.path=value")
     train.set_defaults(handler=_train)
 
+    methods = commands.add_parser("methods", help="every method name that rollout, evaluate and service take")
+    methods.set_defaults(handler=_methods)
+
     export = commands.add_parser(
         "export-policy", help="write a training checkpoint's model and config as a policy file (what ships as colmar)",
         epilog="example:\n  colmar export-policy runs/colmar --out colmar/policy/pretrained/colmar.pt",
@@ -487,6 +490,15 @@ def _plot(args) -> int:
     from colmar.plots import plot_training
 
     print(f"wrote {plot_training(args.run_dir, args.out)}")
+    return 0
+
+
+def _methods(args) -> int:
+    from colmar.baselines import DESCRIPTIONS
+
+    width = max(map(len, DESCRIPTIONS))
+    for name, description in DESCRIPTIONS.items():
+        print(f"{name:<{width}}  {description}")
     return 0
 
 

@@ -400,3 +400,14 @@ def test_export_policy_keeps_weights_and_config_only(tmp_path, capsys):
                                  for key in observations[env.agents[0]]})
     most_likely = policy.model(batch)[0].argmax(-1).tolist()
     assert [policy.act(env, observations)[agent] for agent in env.agents] == most_likely
+
+
+def test_colmar_methods_lists_every_method_the_commands_take(capsys):
+    from colmar.baselines import METHODS, check_method
+
+    assert main(["methods"]) == 0
+    names = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert set(METHODS) <= set(names) and "ckpt:PATH[@label]" in names
+    for name in names:
+        if not name.startswith("ckpt:"):
+            check_method(name)

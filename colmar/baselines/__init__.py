@@ -61,6 +61,14 @@ def _colmar():
 
 
 METHODS = {"random": RandomPolicy, "greedy": _greedy, "frontier": _frontier, "oracle": _oracle, "colmar": _colmar}
+DESCRIPTIONS = {
+    "random": "uniform over the primitives, each agent on its own",
+    "greedy": "the primitive whose next view sees the most unknown map cells (ray fan on the team map)",
+    "frontier": "coordinated frontier exploration: Dijkstra to the best unclaimed frontier cluster, then face it",
+    "oracle": "greedy on the ground truth (unseen GT samples): a reference, not a baseline",
+    "colmar": "the shipped trained policy (colmar/policy/pretrained/colmar.pt), run with the inputs it was trained with",
+    "ckpt:PATH[@label]": "any training checkpoint or exported policy file, named `label` in tables",
+}
 # Methods that read ground truth: references, never baselines; tables label them so.
 REFERENCE_METHODS = {"oracle": "oracle (reference, GT access)"}
 
