@@ -213,6 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="writes OUT/results.jsonl (one row per episode, as `rollout --json`), curves.jsonl, summary.csv,\n"
                "tables.md, protocol.json and figures/coverage_*.png; the same command writes the same files.\n"
+               "An interrupted evaluation keeps its finished episodes (OUT/episodes.partial.jsonl): the same\n"
+               "command again runs only the rest.\n"
                "env overrides: key.path=value on the env config, e.g. sensor.width=32\n"
                "example:\n  colmar evaluate --methods random,greedy,frontier --scenes procedural-eval:4 "
                "--agents 1,2,4 --budget 100 --seeds 3 --out eval")

@@ -95,6 +95,60 @@ def test_same_command_and_seeds_give_identical_results(first_run, tmp_path):
         assert (tmp_path / name).read_bytes() == (first_run / name).read_bytes(), name
 
 
+def test_an_interrupted_evaluation_resumes_its_finished_episodes(first_run, tmp_path, monkeypatch, capsys):
+    from colmar.eval import protocol
+
+    real_run_one, calls = protocol.run_one, []
+
+    def interrupted_after_three(episode, base, progress=None):
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # Ctrl-C during the 4th of 4 episodes
+        calls.append(episode)
+        return real_run_one(episode, base, progress)
+
+    monkeypatch.setattr(protocol, "run_one", interrupted_after_three)
+    assert main([*ARGS, "--out", str(tmp_path), *SMALL_OVERRIDES]) == 130
+    journal = tmp_path / protocol.JOURNAL_NAME
+    assert len(journal.read_text().splitlines()) == 1 + 3 and not (tmp_path / "results.jsonl").exists()
+    # Another protocol in the same folder does not reuse them; that run is interrupted too.
+    calls.clear()
+    assert main([*ARGS[:-3], "--seeds", "0,1", "--budget", "5", "--quiet", "--out", str(tmp_path),
+                 *SMALL_OVERRIDES]) == 130
+    assert len(calls) == 3
+    # The original command again: its journal is gone (replaced), so it starts over and runs all 4.
+    monkeypatch.setattr(protocol, "run_one", lambda episode, base, progress=None:
+                        calls.append(episode) or real_run_one(episode, base, progress))
+    calls.clear()
+    assert main([*ARGS, "--out", str(tmp_path), *SMALL_OVERRIDES]) == 0
+    assert len(calls) == 4 and not journal.exists()
+    for name in ("results.jsonl", "curves.jsonl", "summary.csv", "tables.md"):
+        assert (tmp_path / name).read_bytes() == (first_run / name).read_bytes(), name
+
+
+def test_a_resumed_evaluation_runs_only_the_missing_episodes(first_run, tmp_path, monkeypatch):
+    from colmar.eval import protocol
+
+    real_run_one, calls = protocol.run_one, []
+
+    def counted(episode, base, progress=None):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(episode)
+        return real_run_one(episode, base, progress)
+
+    monkeypatch.setattr(protocol, "run_one", counted)
+    assert main([*ARGS, "--out", str(tmp_path), *SMALL_OVERRIDES]) == 130
+    with open(tmp_path / protocol.JOURNAL_NAME, "a") as handle:
+        handle.write('{"key": "cut off')  # the line being written when the process died
+    calls.clear()
+    monkeypatch.setattr(protocol, "run_one", lambda episode, base, progress=None:
+                        calls.append(episode) or real_run_one(episode, base, progress))
+    assert main([*ARGS, "--out", str(tmp_path), *SMALL_OVERRIDES]) == 0
+    assert len(calls) == 2  # the two that had not finished
+    for name in ("results.jsonl", "curves.jsonl", "summary.csv", "tables.md"):
+        assert (tmp_path / name).read_bytes() == (first_run / name).read_bytes(), name
+
+
 def test_ray_workers_give_the_same_results(first_run, tmp_path):
     assert main([*ARGS, "--out", str(tmp_path), "--workers", "2", "--no-figures", *SMALL_OVERRIDES]) == 0
     assert (tmp_path / "results.jsonl").read_bytes() == (first_run / "results.jsonl").read_bytes()

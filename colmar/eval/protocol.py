@@ -158,7 +158,7 @@ def _ray_task(episode: Episode, base: EnvConfig) -> tuple[dict, list]:
     return run_one(episode, base)
 
 
-def _run_on_ray(episodes: list[Episode], base: EnvConfig, workers: int, done: Callable[[int], None]) -> list:
+def _run_on_ray(episodes: list[Episode], base: EnvConfig, workers: int, done: Callable[[int, tuple], None]) -> list:
     """Episodes as Ray tasks (thin adapter; the only Ray code of colmar.eval); results in episode order."""
     import ray
 
@@ -178,7 +178,7 @@ def _run_on_ray(episodes: list[Episode], base: EnvConfig, workers: int, done: Ca
             for ref in ready:
                 index = position[ref]
                 results[index] = ray.get(ref)
-                done(index)
+                done(index, results[index])
         return results
     finally:
         if not was_running:
@@ -440,17 +440,87 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
         if method.startswith("ckpt:"):  # its input mismatch stops the run here, not after the baselines ran
             make_policy(method).check_env_config(base)
     episodes = plan_episodes(methods, sources, agents, budgets, seeds)
-    results = _execute(episodes, base, workers, show_progress)
+    journal = EpisodeJournal(Path(out) / JOURNAL_NAME, {
+        "methods": methods, "method_files": {m: _method_file_digest(m) for m in methods if is_learned(m)},
+        "scenes": [asdict(s) for s in sources], "agents": agents, "budgets": budgets, "seeds": seeds,
+        "env_config": asdict(base)})
+    finished = journal.resume()
+    todo = [episode for episode in episodes if episode_key(episode) not in finished]
+    if finished:
+        print(f"{out}: resuming, {len(episodes) - len(todo)} of {len(episodes)} episodes already finished",
+              file=sys.stderr, flush=True)
+    fresh = iter(_execute(todo, base, workers, show_progress, journal.record) if todo else [])
+    results = [finished[episode_key(e)] if episode_key(e) in finished else next(fresh) for e in episodes]
     rows = [row for row, _ in results]
     curves = [{**{k: row[k] for k in KEY_FIELDS}, "coverage_curve": curve} for row, curve in results]
     protocol = {"methods": methods, "methods_info": methods_info, "scene_spec": scenes,
                 "scenes": [s.name for s in sources], "agents": agents, "budgets": budgets, "seeds": seeds,
                 "episodes": len(episodes), "workers_independent": True, "env_config": asdict(base)}
     paths = write_outputs(Path(out), rows, curves, methods, protocol, figures)
+    journal.remove()
     return {"paths": paths, "summary": summarise(rows, methods), "rows": rows}
 
 
-def _execute(episodes: list[Episode], base: EnvConfig, workers: int, show_progress: bool) -> list:
+JOURNAL_NAME = "episodes.partial.jsonl"
+
+
+def episode_key(episode: Episode) -> str:
+    return f"{episode.method}|{episode.source.name}|{episode.agents}|{episode.budget}|{episode.seed}"
+
+
+def _method_file_digest(method: str) -> str:
+    """A learned method's policy file content: a checkpoint retrained in place must not be resumed."""
+    import hashlib
+
+    from colmar.baselines.learned import parse_checkpoint_method
+    from colmar.policy.pretrained import pretrained_path
+
+    path = pretrained_path(method) if method == "colmar" else parse_checkpoint_method(method)[0]
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+class EpisodeJournal:
+    """Finished episodes of an evaluation, one JSON line each as they finish, so that the same command
+    run again after an interruption (Ctrl-C, a killed job, a lost machine) resumes instead of starting
+    over. The first line is the protocol: a journal of another protocol is never reused."""
+
+    def __init__(self, path: Path, protocol: dict):
+        self.path, self.header = path, json.loads(jsonout.dumps({"protocol": protocol}))
+
+    def resume(self) -> dict[str, tuple]:
+        """{episode key: (row, curve)} of a journal of this same protocol; starts a new journal."""
+        finished: dict[str, tuple] = {}
+        if self.path.is_file():
+            lines = self.path.read_text().splitlines()
+            try:
+                same = bool(lines) and json.loads(lines[0]) == self.header
+                entries = [json.loads(line) for line in lines[1:]] if same else []
+            except json.JSONDecodeError:  # a line cut off by the interruption: keep the ones before it
+                entries = []
+                for line in lines[1:]:
+                    try:
+                        entries.append(json.loads(line))
+                    except json.JSONDecodeError:
+                        break
+            finished = {entry["key"]: (entry["row"], entry["curve"]) for entry in entries}
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.path, "w") as handle:
+            handle.write(jsonout.dumps(self.header) + "\n")
+            for key, (row, curve) in finished.items():
+                handle.write(jsonout.dumps({"key": key, "row": row, "curve": curve}) + "\n")
+        return finished
+
+    def record(self, episode: Episode, result: tuple) -> None:
+        with open(self.path, "a") as handle:
+            handle.write(jsonout.dumps({"key": episode_key(episode), "row": result[0], "curve": result[1]}) + "\n")
+
+    def remove(self) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def _execute(episodes: list[Episode], base: EnvConfig, workers: int, show_progress: bool,
+             on_result: Callable[[Episode, tuple], None]) -> list:
+    """(row, curve) of every episode, in episode order; `on_result` hears each as it finishes."""
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from colmar.progress import plain_line_due, progress_bar
@@ -458,7 +528,8 @@ def _execute(episodes: list[Episode], base: EnvConfig, workers: int, show_progre
     total_steps = sum(e.budget for e in episodes)
     finished = []
 
-    def report(episode: Episode) -> None:
+    def report(episode: Episode, result: tuple) -> None:
+        on_result(episode, result)
         finished.append(episode)
         if plain_line_due(progress, show_progress, len(finished), len(episodes)):
             print(f"episode {len(finished)}/{len(episodes)} done: {episode.method} on {episode.source.name}, "
@@ -477,12 +548,12 @@ def _execute(episodes: list[Episode], base: EnvConfig, workers: int, show_progre
                 # An episode that ended early still counts its whole budget.
                 progress.update(steps_task, completed=before + episode.budget)
                 results.append(result)
-                report(episode)
+                report(episode, result)
             return results
 
-        def done(index: int) -> None:
+        def done(index: int, result: tuple) -> None:
             progress.advance(steps_task, episodes[index].budget)
-            report(episodes[index])
+            report(episodes[index], result)
 
         progress.update(steps_task, description=f"evaluate on Ray: {len(episodes)} episodes, {workers} workers")
         return _run_on_ray(episodes, base, workers, done)
