@@ -37,11 +37,11 @@ def env_only_rate(config, agent_steps: int, seed: int = 12345) -> dict[str, floa
       scene's in-memory state built before the clock starts);
     - first_use_ms: median ms to build one scene's in-memory state from the on-disk cache (preload);
     - reset_ms: median ms of a reset into a scene already in memory (start views sensed and fused)."""
-    from colmar.env.reconstruction import _SHARED_SCENE_STATE
+    from colmar.env.reconstruction import forget_shared_scene_state
     from colmar.train.rollouts import batched_envs
 
     envs = batched_envs(replace(config, train=replace(config.train, seed=seed)))
-    _SHARED_SCENE_STATE.clear()  # measure first uses from the disk cache, not from an earlier call
+    forget_shared_scene_state()  # measure first uses from the disk cache, not from an earlier call
     first_use = envs.envs[0].preload_scenes()
     for env in envs.envs[1:]:
         env.preload_scenes()

@@ -56,6 +56,16 @@ def _shared_scene_state(source: SceneSource, config: EnvConfig, params: ScenePar
     return _SHARED_SCENE_STATE[key]
 
 
+def forget_shared_scene_state() -> None:
+    """Drop every scene's in-memory state in this process (a benchmark measuring first uses from disk)."""
+    _SHARED_SCENE_STATE.clear()
+
+
+def scene_params_of(config: EnvConfig) -> SceneParams:
+    """How the env config turns a mesh into a scene: the agents' radius and the occupancy cell."""
+    return SceneParams(agent_radius=config.agent_radius, cell_size=config.map.cell_size)
+
+
 def camera_of(config: EnvConfig) -> PinholeCamera:
     sensor = config.sensor
     return PinholeCamera(sensor.width, sensor.height, sensor.hfov_deg, sensor.max_range)
@@ -69,7 +79,7 @@ class ReconstructionEnv(ParallelEnv):
         self.sources = parse_scene_specs(scenes) if isinstance(scenes, str) else list(scenes)
         if not self.sources:
             raise ValueError("ReconstructionEnv needs at least one scene")
-        self.scene_params = SceneParams(agent_radius=config.agent_radius, cell_size=config.map.cell_size)
+        self.scene_params = scene_params_of(config)
         self.tsdf_config = TSDFConfig(voxel_size=config.map.voxel_size, block_resolution=config.map.block_resolution,
                                       trunc_voxels=config.map.trunc_voxels, depth_max=config.sensor.max_range)
         self.camera = camera_of(config)

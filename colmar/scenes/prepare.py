@@ -19,12 +19,11 @@ from colmar.scenes.spec import SceneSource
 
 def prepare_scene(source: SceneSource, env_config: EnvConfig) -> dict:
     """Build (or read from the disk cache) `source`'s derived artefacts for `env_config`; returns a summary."""
-    from colmar.env.reconstruction import camera_of
+    from colmar.env.reconstruction import camera_of, scene_params_of
     from colmar.metrics import observable_mask
-    from colmar.scenes.scene import SceneParams
 
     started = time.perf_counter()
-    scene = source.load(SceneParams(agent_radius=env_config.agent_radius, cell_size=env_config.map.cell_size))
+    scene = source.load(scene_params_of(env_config))
     observable = observable_mask(scene, camera_of(env_config))
     return {"scene": scene.name, "gt_samples": int(len(scene.gt_points)), "observable": int(observable.sum()),
             "flight_cells": int(scene.flight_mask.sum()), "seconds": time.perf_counter() - started}
