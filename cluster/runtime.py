@@ -35,6 +35,12 @@ class RolloutWorker:
             self.collector.set_weights(weights, version)
         return self.collector.collect(steps)
 
+    def state(self) -> dict:
+        return self.collector.state()
+
+    def restore(self, state: dict) -> None:
+        self.collector.restore(state)
+
     def where(self) -> dict:
         context = ray.get_runtime_context()
         return {"node_id": context.get_node_id(), "pid": os.getpid()}
@@ -73,6 +79,7 @@ class RayWorkerPool:
                     retried.add(index)
                     self._wait_until_restarted(index)
                     pending[self._submit(index, steps)] = index
+        fragments.sort(key=lambda fragment: fragment.worker_index)  # arrival order must not change the batch
         return Collection(fragments, events)
 
     def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
@@ -109,6 +116,12 @@ class RayWorkerPool:
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.5)
+
+    def states(self) -> list[dict]:
+        return ray.get([worker.state.remote() for worker in self.workers])
+
+    def restore(self, states: list[dict]) -> None:
+        ray.get([worker.restore.remote(state) for worker, state in zip(self.workers, states)])
 
     def locations(self) -> list[dict]:
         return ray.get([worker.where.remote() for worker in self.workers])

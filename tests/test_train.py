@@ -156,6 +156,36 @@ def test_resume_continues_counters_and_metrics_without_gap_or_duplicate(tmp_path
     assert ids == {ckpt.load_checkpoint(ckpt.latest_checkpoint(run_dir))["wandb_run_id"]}
 
 
+# Everything in a metrics.jsonl line that the learning produced (timings and wall-clock fields aside).
+TIMING = ("time", "seconds", "per_s", "stage_ms/")
+
+
+def learning_figures(rows):
+    return [{key: value for key, value in row.items() if not any(part in key for part in TIMING)} for row in rows]
+
+
+def assert_same_learning(resumed_rows, uninterrupted_rows):
+    assert len(resumed_rows) == len(uninterrupted_rows)
+    for resumed, straight in zip(learning_figures(resumed_rows), learning_figures(uninterrupted_rows)):
+        assert resumed.keys() == straight.keys()
+        for key, value in straight.items():
+            assert resumed[key] == (pytest.approx(value, rel=1e-5, abs=1e-6) if isinstance(value, float) else value), \
+                (straight["iteration"], key)
+
+
+@pytest.mark.parametrize("overrides", [(), ("teacher.method=frontier", "policy.hint=greedy")],
+                         ids=["plain", "hint-and-teacher"])
+def test_a_resumed_run_continues_exactly_as_an_uninterrupted_one(tmp_path, overrides):
+    # Episodes span iterations (T = 12, fragments of 16 steps over 2 slots): a resume lands mid-episode.
+    config = ci_config("train.iterations=4", "train.checkpoint_every=2", "train.learner_threads=1", "env.budget=12",
+                       "train.slots_per_worker=2", *overrides)
+    Trainer(config, tmp_path / "straight").run(show_progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        Trainer(config, tmp_path / "resumed", pool=CrashingPool(config, crash_on=3)).run(show_progress=False)
+    Trainer(config, tmp_path / "resumed", resume=True).run(show_progress=False)
+    assert_same_learning(read_metrics(tmp_path / "resumed"), read_metrics(tmp_path / "straight"))
+
+
 def test_resuming_a_finished_run_says_there_is_nothing_to_train(tmp_path, capsys):
     run_dir = tmp_path / "run"
     Trainer(ci_config("train.iterations=2", "train.checkpoint_every=2"), run_dir).run()

@@ -61,6 +61,10 @@ class BatchedEnvs:
         self._last: list[dict] = [{}] * len(envs)
         self.hint_planners = hint_planners
         self._last_hints: list[np.ndarray | None] = [None] * len(envs)
+        # Each slot's actions since its episode began (after the staggering steps): with the episode
+        # counters, all it takes to rebuild the slot's exact state (`state`, `restore`).
+        self.episode_actions: list[list[np.ndarray]] = [[] for _ in envs]
+        self.staggered = True
 
     @property
     def num_slots(self) -> int:
@@ -75,6 +79,7 @@ class BatchedEnvs:
         self.episode_counts[slot] += 1
         self.episode_seeds[slot] = seed
         self.episode_returns[slot] = 0.0
+        self.episode_actions[slot] = []
         observations, _ = self.envs[slot].reset(seed=seed)
         if self.hint_planners:
             self.hint_planners[slot].reset(self.envs[slot], seed)
@@ -93,13 +98,49 @@ class BatchedEnvs:
     def reset(self, stagger: bool = True) -> dict[str, np.ndarray]:
         """Reset every slot. With `stagger`, slot k first runs k * budget / S random steps so
         that episode ends (and their costly resets) do not all fall on the same step."""
-        for slot, env in enumerate(self.envs):
-            self._last[slot] = self._reset_slot(slot)
-            if stagger and slot:
-                rng = np.random.default_rng(episode_seed(self.base_seed, self.worker_index, slot, 0, STAGGER_STREAM))
-                for _ in range(slot * env.config.budget // (self.num_slots + 1)):
-                    self._last[slot] = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})[0]
-            self._last[slot] = self._with_hints(slot, self._last[slot])
+        self.staggered = stagger
+        for slot in range(self.num_slots):
+            self._start_first_episode(slot)
+        return stack_observations(self._last, self.agents)
+
+    def _start_first_episode(self, slot: int) -> None:
+        env = self.envs[slot]
+        self._last[slot] = self._reset_slot(slot)
+        if self.staggered and slot:
+            rng = np.random.default_rng(episode_seed(self.base_seed, self.worker_index, slot, 0, STAGGER_STREAM))
+            for _ in range(slot * env.config.budget // (self.num_slots + 1)):
+                self._last[slot] = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})[0]
+        self._last[slot] = self._with_hints(slot, self._last[slot])
+
+    def state(self) -> dict:
+        """What `restore` needs to put every slot back where it is now: episode counters, returns and the
+        actions of the running episodes (small: at most T x N integers per slot)."""
+        return {"episode_counts": list(self.episode_counts), "episode_returns": self.episode_returns.tolist(),
+                "episode_actions": [np.array(actions, np.int64).reshape(-1, self.num_agents).tolist()
+                                    for actions in self.episode_actions], "staggered": self.staggered}
+
+    def restore(self, state: dict, on_episode_start=None, before_step=None) -> dict[str, np.ndarray]:
+        """Rebuild the slots of `state` by replaying each running episode from its seed (the env is
+        deterministic given its seed and actions). `on_episode_start(slot)` and `before_step(slot)` let a
+        caller's per-slot planners see the same states again. Returns the stacked current observations."""
+        self.staggered = state["staggered"]
+        for slot in range(self.num_slots):
+            count = state["episode_counts"][slot]
+            self.episode_counts[slot] = count - 1
+            if count == 1:  # still the first episode, which began with the staggering steps
+                self._start_first_episode(slot)
+            else:
+                self._last[slot] = self._with_hints(slot, self._reset_slot(slot))
+            if on_episode_start:
+                on_episode_start(slot)
+            env = self.envs[slot]
+            for actions in state["episode_actions"][slot]:
+                if before_step:
+                    before_step(slot)
+                observations = env.step(dict(zip(self.agents, actions)))[0]
+                self.episode_actions[slot].append(np.asarray(actions, np.int64))
+                self._last[slot] = self._with_hints(slot, observations)
+            self.episode_returns[slot] = state["episode_returns"][slot]
         return stack_observations(self._last, self.agents)
 
     def step(self, actions: np.ndarray) -> BatchStep:
@@ -112,6 +153,7 @@ class BatchedEnvs:
         result = BatchStep({}, rewards, terminated, truncated, terms, coverage, frontier)
         for slot, env in enumerate(self.envs):
             observations, reward, term, trunc, infos = env.step(dict(zip(self.agents, actions[slot].tolist())))
+            self.episode_actions[slot].append(actions[slot].astype(np.int64))
             observations = self._with_hints(slot, observations)
             for i, agent in enumerate(self.agents):
                 rewards[slot, i], terminated[slot, i], truncated[slot, i] = reward[agent], term[agent], trunc[agent]

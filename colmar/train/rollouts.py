@@ -102,17 +102,33 @@ class RolloutCollector:
         self.teachers = None
         if config.teacher.method != "none" and not self.teacher_is_hint:
             self.teachers = [make_policy(config.teacher.method) for _ in self.envs.envs]
-            for slot, teacher in enumerate(self.teachers):
-                teacher.reset(self.envs.envs[slot], self.envs.episode_seeds[slot])
+            for slot in range(self.envs.num_slots):
+                self._teacher_reset(slot)
 
     def _teacher_actions(self) -> np.ndarray:
         """(S*N,) what each slot's teacher would do in the env's current state (it reads, never steps, the env)."""
         if self.teacher_is_hint:
             return self.observations["hint"].argmax(-1)
-        agents = self.envs.agents
-        with stage("teacher"):
-            return np.array([teacher.act(env, None)[agent] for teacher, env in zip(self.teachers, self.envs.envs)
-                             for agent in agents], dtype=np.int64)
+        with stage("teacher"):  # one call per slot: a planning teacher's state advances with each call
+            return np.concatenate([self._teacher_act(slot) for slot in range(self.envs.num_slots)])
+
+    def _teacher_act(self, slot: int) -> np.ndarray:
+        actions = self.teachers[slot].act(self.envs.envs[slot], None)
+        return np.array([actions[agent] for agent in self.envs.agents], dtype=np.int64)
+
+    def _teacher_reset(self, slot: int) -> None:
+        self.teachers[slot].reset(self.envs.envs[slot], self.envs.episode_seeds[slot])
+
+    def state(self) -> dict:
+        """Everything `restore` needs for the next fragment to be the one this collector would collect next."""
+        return {"envs": self.envs.state(), "generator": self.generator.get_state()}
+
+    def restore(self, state: dict) -> None:
+        """Continue from `state` exactly (a resumed run): each slot replays its running episode from its seed,
+        the teachers seeing every state again, and the sampling generator takes up where it stopped."""
+        hooks = dict(on_episode_start=self._teacher_reset, before_step=self._teacher_act) if self.teachers else {}
+        self.observations = self.envs.restore(state["envs"], **hooks)
+        self.generator.set_state(state["generator"])
 
     def set_weights(self, weights: dict[str, torch.Tensor], version: int) -> None:
         self.model.load_state_dict(weights)
@@ -149,7 +165,7 @@ class RolloutCollector:
             result = self.envs.step(actions[t].reshape(slots, agents))
             if self.teachers:
                 for slot in result.final_observations:  # that slot reset in this step: a new episode for its teacher
-                    self.teachers[slot].reset(self.envs.envs[slot], self.envs.episode_seeds[slot])
+                    self._teacher_reset(slot)
             arrays["rewards"][t] = result.rewards.reshape(-1)
             terminated[t], truncated[t] = result.terminated.reshape(-1), result.truncated.reshape(-1)
             terms[t] = result.reward_terms.reshape(width, -1)

@@ -58,6 +58,12 @@ class WorkerPool(Protocol):
         """Async mode: the first `count` fragments of policy version >= oldest_version to arrive; every worker
         that delivers starts its next fragment at once with the latest broadcast weights."""
 
+    def states(self) -> list[dict]:
+        """Every worker's collector state (RolloutCollector.state), in worker order: saved with a checkpoint."""
+
+    def restore(self, states: list[dict]) -> None:
+        """Put every worker back to a saved state (a resumed run continues exactly)."""
+
     def close(self) -> None: ...
 
 
@@ -75,6 +81,12 @@ class LocalWorkers:
 
     def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
         return Collection([self.collector.collect(steps) for _ in range(count)])  # one process: never stale
+
+    def states(self) -> list[dict]:
+        return [self.collector.state()]
+
+    def restore(self, states: list[dict]) -> None:
+        self.collector.restore(states[0])
 
     def close(self) -> None:
         pass
@@ -121,6 +133,7 @@ class Trainer:
         self.skipped_in_a_row = 0
         self.episodes: deque[dict] = deque(maxlen=EPISODE_WINDOW)
         self.run_id = secrets.token_hex(4)
+        self.collector_states: list[dict] | None = None  # a resumed run's saved worker states, restored in run()
         if resume:
             self._resume()
         else:
@@ -143,6 +156,7 @@ class Trainer:
         self.run_id = payload["wandb_run_id"]
         self.episodes.extend(json.loads(payload["episodes_json"]))
         ckpt.restore_rng_states(payload["rng"])
+        self.collector_states = payload.get("collectors")  # absent from checkpoints written before exact resume
         # Iterations logged after that checkpoint are redone: drop them so the log has no duplicates.
         metrics = self.run_dir / "metrics.jsonl"
         kept = [line for line in metrics.read_text().splitlines()
@@ -152,7 +166,8 @@ class Trainer:
     def _save_checkpoint(self) -> Path:
         payload = {"learner": self.learner.state_dict(), "iteration": self.iteration, "env_steps": self.env_steps,
                    "rng": ckpt.rng_states(), "config": json.dumps(to_dict(self.config)),
-                   "wandb_run_id": self.run_id, "episodes_json": json.dumps(list(self.episodes))}
+                   "wandb_run_id": self.run_id, "episodes_json": json.dumps(list(self.episodes)),
+                   "collectors": self.pool.states()}
         return ckpt.save_checkpoint(self.run_dir, payload, self.config.train.keep_checkpoints)
 
     # ------------------------------------------------------------ one iteration
@@ -232,6 +247,18 @@ class Trainer:
         self.env_steps += sum(f.agent_steps for f in fresh)
         return self._summarise(collection, stats, collect_seconds, time.perf_counter() - started, stale)
 
+    def _restore_collectors(self) -> None:
+        """A resumed run's workers continue their episodes, seeds and sampling streams where they stopped."""
+        states, self.collector_states = self.collector_states, None
+        if states is None:
+            return
+        if len(states) != len(self.pool.states()):
+            print(f"colmar: warning: the checkpoint holds {len(states)} workers' states and this run has "
+                  f"{len(self.pool.states())} workers: they start new episodes (the run continues, not exactly)",
+                  file=sys.stderr)
+            return
+        self.pool.restore(states)
+
     # ------------------------------------------------------------ the loop
     def run(self, iterations: int | None = None, show_progress: bool = True) -> list[dict]:
         from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -241,6 +268,7 @@ class Trainer:
         total = iterations or self.config.train.iterations
         if self.pool is None:
             self.pool = LocalWorkers(self.config)
+        self._restore_collectors()
         tracker = Tracker(self.config.tracking, self.run_dir, self.run_id, to_dict(self.config))
         logged = []
         columns = [TextColumn("iteration {task.completed}/{task.total}"), BarColumn(),
