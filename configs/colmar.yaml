@@ -20,7 +20,7 @@ ppo:
   num_minibatches: 4
   update_epochs: 2
 train:
-  iterations: 500
+  iterations: 400
   workers: 2
   slots_per_worker: 2
   checkpoint_every: 20
