@@ -176,3 +176,27 @@ def test_async_mode_bounds_the_policy_lag_and_counts_dropped_fragments(local_ray
         assert all(row["policy_lag_max"] == 1 for row in rows[1:]) and sum(r["stale_fragments"] for r in rows) == 0
     else:  # what was collected during an update is one update old: dropped, counted, collected again
         assert sum(row["stale_fragments"] for row in rows[1:]) >= 2
+
+
+class InterruptedRayPool(RayWorkerPool):
+    """Interrupted on its third collection, as a trainer stopped with Ctrl-C."""
+
+    calls = 0
+
+    def collect(self, steps, version):
+        self.calls += 1
+        if self.calls == 3:
+            raise KeyboardInterrupt("simulated stop")
+        return super().collect(steps, version)
+
+
+def test_a_resumed_ray_run_continues_exactly_as_an_uninterrupted_one(local_ray, tmp_path):
+    from tests.test_train import assert_same_learning
+
+    config = ci_config("train.iterations=4", "train.checkpoint_every=2", "train.learner_threads=1", "env.budget=12",
+                       "train.slots_per_worker=2")
+    Trainer(config, tmp_path / "straight", pool=RayWorkerPool(config)).run(show_progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        Trainer(config, tmp_path / "resumed", pool=InterruptedRayPool(config)).run(show_progress=False)
+    Trainer(config, tmp_path / "resumed", resume=True, pool=RayWorkerPool(config)).run(show_progress=False)
+    assert_same_learning(read_metrics(tmp_path / "resumed"), read_metrics(tmp_path / "straight"))
