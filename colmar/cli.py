@@ -309,6 +309,28 @@ def build_parser() -> argparse.ArgumentParser:
     reconstruct.add_argument("overrides", nargs="*", metavar="key=value", help="fit settings, e.g. init_voxel=0.05")
     reconstruct.set_defaults(handler=_reconstruct)
 
+    view = commands.add_parser(
+        "view", help="an interactive 3D viewer in the browser: a scene, a saved episode, a 3DGS fit or a job",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Serves one page (viser, offline) showing PATH:\n"
+                    "  a saved episode (rollout --save-episode): the scene mesh, the team's TSDF mesh, each agent's\n"
+                    "      trajectory and camera frustums, a step slider replaying it; a click on a frustum shows\n"
+                    "      its RGB and depth\n"
+                    "  a reconstruction (reconstruct --out): the 3DGS splats; with --episode, the held-out test\n"
+                    "      cameras coloured by PSNR, a click showing the test view and its error map\n"
+                    "  an evaluation job folder of the service: its methods' episodes and fits, one at a time\n"
+                    "  a scene spec: the scene mesh",
+        epilog="examples:\n  colmar view /tmp/ep\n  colmar view /tmp/rec --episode /tmp/ep\n"
+               "  colmar view eval-service/jobs/JOB_ID\n  colmar view procedural:3 --port 8081\n"
+               "docs/viewer.md has more")
+    view.add_argument("path", metavar="PATH", help="episode, reconstruction or job folder, or a scene spec")
+    view.add_argument("--port", type=int, default=8080, help="port to serve on (default 8080; 0: any free one)")
+    view.add_argument("--host", default="127.0.0.1",
+                      help="address to bind (default 127.0.0.1, this machine only; 0.0.0.0 for every interface)")
+    view.add_argument("--episode", default=None, metavar="DIR",
+                      help="with a reconstruction: the episode it was fitted to, whose test cameras it shows")
+    view.set_defaults(handler=_view)
+
     service = commands.add_parser(
         "service", help="the asynchronous evaluation service (a detached Ray actor with a job store)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -581,6 +603,12 @@ def _reconstruct(args) -> int:
               f"(with psnr_per_test_view, nearest_view_m_per_test_view and error_shares), psnr_by_distance.png "
               f"(each test view's PSNR against its distance to the closest episode camera)")
     return 0
+
+
+def _view(args) -> int:
+    from colmar.view.app import serve
+
+    return serve(args.path, args.host, args.port, args.episode)
 
 
 def _bench_env(args) -> int:

@@ -15,8 +15,8 @@ gpu=${COLMAR_GPU:-auto}
 if [ "$gpu" = auto ]; then
   if command -v nvidia-smi >/dev/null && ! command -v nvcc >/dev/null; then gpu=1; else gpu=0; fi
 fi
-extras=dev
-if [ "$gpu" = 1 ]; then extras=dev,gpu; system_packages+=(g++); fi
+extras=dev,view  # view: `colmar view`, the browser viewer
+if [ "$gpu" = 1 ]; then extras=dev,view,gpu; system_packages+=(g++); fi
 
 as_root() {
   if [ "$(id -u)" -eq 0 ]; then "$@"; elif command -v sudo >/dev/null; then sudo "$@"; else
@@ -35,6 +35,14 @@ if [ ${#missing[@]} -gt 0 ]; then
     as_root apt-get update -qq
     as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
   fi
+fi
+
+# The browser test (tests/test_view.py, marked `browser`) loads `colmar view` in Debian's headless
+# chromium; it skips itself where chromium is absent, so without apt-get or root this step is skipped quietly.
+if ! command -v chromium >/dev/null && command -v apt-get >/dev/null && [ "$(id -u)" -eq 0 ]; then
+  echo "bootstrap: installing chromium (for the browser test of colmar view)"
+  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; } ||
+    echo "bootstrap: chromium did not install; the browser test will be skipped" >&2
 fi
 
 "$python" - <<'PY' || { echo "bootstrap: COLMAR needs Python >= 3.10 (found $("$python" --version 2>&1))" >&2; exit 1; }
