@@ -8,14 +8,13 @@ from pathlib import Path
 
 from colmar.errors import ColmarError, SceneError
 
-KINDS = ("episode", "reconstruction", "job", "scene")
 TAKES = ("a saved episode (`colmar rollout --save-episode`), a reconstruction (`colmar reconstruct --out`), "
          "an evaluation job folder of the service, or a scene spec")
 
 
 @dataclass(frozen=True)
 class ViewTarget:
-    kind: str  # one of KINDS
+    kind: str  # "episode" | "reconstruction" | "job" | "scene"
     path: Path | None = None  # the folder, for every kind but "scene"
     scene: object = None  # the SceneSource of a "scene"
 
