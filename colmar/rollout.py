@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -48,27 +51,39 @@ class EpisodeRecorder:
         self.poses.append(env.poses.copy())
         self.steps.append(np.full(len(env.poses), len(self.steps)))
 
-    def save(self, folder: str | Path, row: dict, source) -> Path:
+    def save(self, folder: str | Path, row: dict, source, coverage_curve: list | None = None) -> Path:
+        """Write the episode folder. Files are written to a staging folder inside it and moved in when all
+        are complete, episode.json (what makes a folder an episode) last: an interrupted save leaves no
+        truncated file and nothing that reads as an episode."""
         from colmar.splat.testviews import render_test_views
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        poses = np.concatenate(self.poses)
-        np.savez_compressed(folder / "views.npz", rgb=np.concatenate(self.rgb), depth=np.concatenate(self.depth),
-                            poses=poses, extrinsics=extrinsic_matrices(poses), step=np.concatenate(self.steps),
-                            agent=np.tile(np.arange(len(self.env.poses)), len(self.poses)))
-        points, colors = self.env.team_map.tsdf.extract_point_cloud()
-        np.savez_compressed(folder / "tsdf_points.npz", points=points, colors=colors)
-        self.env.team_map.tsdf.extract_mesh().export(folder / "tsdf_mesh.ply")
-        # The scene's held-out views (policy-independent) go with the episode, so a reconstruction
-        # needs neither the scene mesh nor a renderer.
-        test = render_test_views(self.env.scene, self.camera, supersample=SAVED_VIEW_SUPERSAMPLE)
-        np.savez_compressed(folder / "test_views.npz", rgb=np.stack([view[0] for view in test]),
-                            depth=np.stack([view[1] for view in test]), extrinsics=np.stack([view[2] for view in test]))
-        meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,
-                "scene": dataclasses.asdict(_absolute(source)), "metrics": row,
-                "env_config": dataclasses.asdict(self.env.config)}
-        (folder / "episode.json").write_text(jsonout.dumps(meta, indent=2) + "\n")
+        (folder / "episode.json").unlink(missing_ok=True)  # an episode being replaced stops being one first
+        staging = Path(tempfile.mkdtemp(prefix=".saving-", dir=folder))
+        try:
+            poses = np.concatenate(self.poses)
+            np.savez_compressed(staging / "views.npz", rgb=np.concatenate(self.rgb),
+                                depth=np.concatenate(self.depth), poses=poses, extrinsics=extrinsic_matrices(poses),
+                                step=np.concatenate(self.steps),
+                                agent=np.tile(np.arange(len(self.env.poses)), len(self.poses)))
+            points, colors = self.env.team_map.tsdf.extract_point_cloud()
+            np.savez_compressed(staging / "tsdf_points.npz", points=points, colors=colors)
+            self.env.team_map.tsdf.extract_mesh().export(staging / "tsdf_mesh.ply")
+            # The scene's held-out views (policy-independent) go with the episode, so a reconstruction
+            # needs neither the scene mesh nor a renderer.
+            test = render_test_views(self.env.scene, self.camera, supersample=SAVED_VIEW_SUPERSAMPLE)
+            np.savez_compressed(staging / "test_views.npz", rgb=np.stack([view[0] for view in test]),
+                                depth=np.stack([view[1] for view in test]),
+                                extrinsics=np.stack([view[2] for view in test]))
+            meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,
+                    "scene": dataclasses.asdict(_absolute(source)), "metrics": row,
+                    "env_config": dataclasses.asdict(self.env.config), "coverage_curve": coverage_curve}
+            (staging / "episode.json").write_text(jsonout.dumps(meta, indent=2) + "\n")
+            for name in ("views.npz", "tsdf_points.npz", "tsdf_mesh.ply", "test_views.npz", "episode.json"):
+                os.replace(staging / name, folder / name)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
         return folder
 
 
@@ -110,7 +125,7 @@ def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, pr
     curve = [round(float(value), 4) for value in env.coverage_curve]
     row = {key: (round(float(value), 4) if isinstance(value, float) else value) for key, value in row.items()}
     if recorder:
-        recorder.save(save_episode, row, env.sources[0])
+        recorder.save(save_episode, row, env.sources[0], curve)
     if maps:
         plot_episode_maps(maps, env.scene.grid, figures, f"{method_label(method)} on {env.scene.name}")
     env.close()

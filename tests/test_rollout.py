@@ -44,6 +44,26 @@ def test_rollout_json_row_and_saved_episode(tmp_path, capsys):
         assert test["rgb"].shape == (32, 96, 128, 3) and test["extrinsics"].shape == (32, 4, 4)
     with np.load(out / "tsdf_points.npz") as cloud:
         assert len(cloud["points"]) > 100
+    curve = meta["coverage_curve"]  # coverage after each step, for the viewer's step slider
+    assert len(curve) == 6 and curve == sorted(curve) and curve[-1] == pytest.approx(row["coverage"], abs=1e-3)
+    assert sorted(path.name for path in out.iterdir()) == ["episode.json", "test_views.npz", "tsdf_mesh.ply",
+                                                           "tsdf_points.npz", "views.npz"]
+
+
+def test_an_interrupted_save_leaves_no_episode_and_no_truncated_file(tmp_path, monkeypatch, capsys):
+    from colmar.splat import testviews
+
+    out = tmp_path / "episode"
+    args = ["rollout", "--scene", "procedural:3:rooms=1", "--budget", "3", "--save-episode", str(out),
+            "sensor.width=32", "sensor.height=32", "observation.map_size=32"]
+    assert main(args) == 0
+    monkeypatch.setattr(testviews, "render_test_views", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    assert main([*args, "--overwrite", "--seed", "2"]) == 130  # Ctrl-C while the episode is being written
+    # The earlier episode stopped being one before anything was replaced; nothing half-written is left.
+    assert sorted(path.name for path in out.iterdir()) == ["test_views.npz", "tsdf_mesh.ply", "tsdf_points.npz",
+                                                           "views.npz"]
+    assert main(["reconstruct", str(out), "--out", str(tmp_path / "rec")]) == 2
+    assert "episode.json" in capsys.readouterr().err
 
 
 def test_outputs_and_flag_keys_are_checked_before_any_episode(tmp_path, capsys):

@@ -27,7 +27,7 @@ class Episode:
     scene: object  # the SceneSource of episode.json
     metrics: dict  # the episode's results row
     tsdf_mesh: Path | None  # the team's fused mesh, where saved
-    coverage_curve: list | None  # coverage % after steps 1..T, where the folder's job recorded it
+    coverage_curve: list | None  # coverage % after steps 1..T (episode.json's, or its evaluation job's)
 
     @property
     def last_step(self) -> int:
@@ -38,10 +38,11 @@ class Episode:
         return int(self.agents.max()) + 1
 
     def coverage_at(self, step: int) -> float | None:
-        """Coverage % after `step` (0 before any view was fused), or None where no curve was recorded."""
-        if self.coverage_curve is None:
+        """Coverage % after `step`, or None where it was not recorded (no curve, or step 0: the curve starts
+        after the first step, while the start views are already fused)."""
+        if self.coverage_curve is None or step == 0:
             return None
-        return 0.0 if step == 0 else float(self.coverage_curve[min(step, len(self.coverage_curve)) - 1])
+        return float(self.coverage_curve[min(step, len(self.coverage_curve)) - 1])
 
 
 @dataclass
@@ -95,7 +96,8 @@ def load_episode(folder: Path, coverage_curve: list | None = None) -> Episode:
                    rgb=np.stack([view[0] for view in views]), depth=np.stack([view[1] for view in views]),
                    extrinsics=np.stack([view[2] for view in views]), steps=steps, agents=agents,
                    scene=SceneSource(**meta["scene"]), metrics=meta["metrics"],
-                   tsdf_mesh=tsdf_mesh if tsdf_mesh.is_file() else None, coverage_curve=coverage_curve)
+                   tsdf_mesh=tsdf_mesh if tsdf_mesh.is_file() else None,
+                   coverage_curve=coverage_curve or meta.get("coverage_curve"))
 
 
 def load_reconstruction(folder: Path, episode_folder: Path | None = None) -> Reconstruction:

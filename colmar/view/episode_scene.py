@@ -58,10 +58,13 @@ class EpisodeScene:
             pose.wxyz, pose.position = camera_pose(episode.extrinsics[view])
         coverage = episode.coverage_at(step)
         final = episode.metrics.get("coverage")
-        self.progress.content = (f"**step {step} of {episode.last_step}**: coverage so far {coverage:.1f} %"
-                                 if coverage is not None else
-                                 f"**step {step} of {episode.last_step}** (coverage after the last step: {final} %; "
-                                 f"a saved episode records no per-step coverage, an evaluation job's does)")
+        if coverage is not None:
+            note = f": coverage so far {coverage:.1f} %"
+        elif episode.coverage_curve is not None:
+            note = " (the start views; coverage is recorded from step 1)"
+        else:
+            note = f" (coverage after the last step: {final} %; this episode was saved without its curve)"
+        self.progress.content = f"**step {step} of {episode.last_step}**{note}"
         self.step = step
 
     def select_view(self, index: int) -> None:
