@@ -66,7 +66,7 @@ DESCRIPTIONS = {
     "greedy": "the primitive whose next view sees the most unknown map cells (ray fan on the team map)",
     "frontier": "coordinated frontier exploration: Dijkstra to the best unclaimed frontier cluster, then face it",
     "oracle": "greedy on the ground truth (unseen GT samples): a reference, not a baseline",
-    "colmar": "the shipped trained policy (colmar/policy/pretrained/colmar.pt), run with the inputs it was trained with",
+    "colmar": "the shipped trained policy (colmar/policy/pretrained/colmar.pt), with the inputs it was trained with",
     "ckpt:PATH[@label]": "any training checkpoint or exported policy file, named `label` in tables",
 }
 # Methods that read ground truth: references, never baselines; tables label them so.

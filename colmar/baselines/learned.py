@@ -8,8 +8,8 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from colmar.config import from_dict, to_dict
 from colmar.baselines.hints import PlannerHints
+from colmar.config import from_dict, to_dict
 from colmar.errors import ColmarError
 from colmar.train.checkpoint import load_checkpoint
 from colmar.train.config import ExperimentConfig
@@ -29,9 +29,10 @@ class CheckpointPolicy:
     """The shared actor of a training checkpoint; every live agent samples from it independently."""
 
     def __init__(self, path: str, label: str | None = None, greedy: bool | None = None, adopt_inputs: bool = False):
-        """`greedy`: act by the argmax instead of sampling (default: as the file says, `export_policy`'s `act`;
-        a training checkpoint samples). `adopt_inputs`: episodes run with the sensor, map and observation settings the policy was trained
-        with (`env_config_for`), whatever the caller's; else a caller whose differ gets `check_env_config`'s error."""
+        """`greedy`: act by the argmax instead of sampling (default: as the file says, `export_policy`'s
+        `act`; a training checkpoint samples). `adopt_inputs`: episodes run with the sensor, map and
+        observation settings the policy was trained with (`env_config_for`), whatever the caller's; else a
+        caller whose differ gets `check_env_config`'s error. With `policy.hint`, the planner runs here."""
         payload = load_checkpoint(path)
         self.adopt_inputs = adopt_inputs
         self.path = path

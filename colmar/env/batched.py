@@ -93,7 +93,8 @@ class BatchedEnvs:
         env = self.envs[slot]
         if env.agents:
             self._last_hints[slot] = self.hint_planners[slot].suggest(env)
-        return {agent: {**obs, "hint": self._last_hints[slot][i]} for i, (agent, obs) in enumerate(observations.items())}
+        hints = self._last_hints[slot]
+        return {agent: {**obs, "hint": hints[i]} for i, (agent, obs) in enumerate(observations.items())}
 
     def reset(self, stagger: bool = True) -> dict[str, np.ndarray]:
         """Reset every slot. With `stagger`, slot k first runs k * budget / S random steps so

@@ -6,8 +6,9 @@
     h ──► actor head: logits over the primitives;   h ──► critic head: V
 
 With `hint` (policy.hint, colmar.baselines.hints) a map-only planner's suggested primitive, one-hot,
-joins the vector token's input and adds a learned prior to the logits (`hint_init` on the suggested primitive at initialisation), so
-the policy can learn to follow the planner where it pays and deviate where it does not.
+joins the vector token's input and adds a learned prior to the logits (`hint_init` on the suggested
+primitive at initialisation), so the policy can learn to follow the planner where it pays and deviate
+where it does not.
 
 One set of parameters serves every agent of every environment: the batch
 dimension is (environments x agents). The GRU runs over the pose window only
