@@ -167,7 +167,7 @@ class Trainer:
         payload = {"learner": self.learner.state_dict(), "iteration": self.iteration, "env_steps": self.env_steps,
                    "rng": ckpt.rng_states(), "config": json.dumps(to_dict(self.config)),
                    "wandb_run_id": self.run_id, "episodes_json": json.dumps(list(self.episodes)),
-                   "collectors": self.pool.states()}
+                   "collectors": self.pool.states() if self.pool is not None else None}
         return ckpt.save_checkpoint(self.run_dir, payload, self.config.train.keep_checkpoints)
 
     # ------------------------------------------------------------ one iteration
