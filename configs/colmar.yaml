@@ -3,7 +3,7 @@
 # sees the coordinated frontier planner's suggested primitive (policy.hint; the planner reads the team
 # map, never ground truth) and starts near it (policy.hint_init 3: it follows the planner 69 % of the
 # time), so PPO learns where to follow and where to deviate. The earlier recipe, kickstarted by the
-# greedy teacher without the hint, is configs/ablations/colmar-greedy-teacher.yaml.
+# greedy teacher without the hint, is configs/colmar-greedy-teacher.yaml.
 # Resumable: `colmar train --resume RUN_DIR` continues from the last checkpoint.
 env:
   num_agents: 2
