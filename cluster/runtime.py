@@ -117,11 +117,19 @@ class RayWorkerPool:
                     raise
                 time.sleep(0.5)
 
-    def states(self) -> list[dict]:
-        return ray.get([worker.state.remote() for worker in self.workers])
+    def states(self) -> list[dict | None]:
+        """None for a worker that is dead or restarting: a resume starts it on fresh episodes."""
+        refs = [worker.state.remote() for worker in self.workers]
+        states = []
+        for ref in refs:
+            try:
+                states.append(ray.get(ref))
+            except WORKER_FAILURES:
+                states.append(None)
+        return states
 
-    def restore(self, states: list[dict]) -> None:
-        ray.get([worker.restore.remote(state) for worker, state in zip(self.workers, states)])
+    def restore(self, states: list[dict | None]) -> None:
+        ray.get([worker.restore.remote(state) for worker, state in zip(self.workers, states) if state is not None])
 
     def locations(self) -> list[dict]:
         return ray.get([worker.where.remote() for worker in self.workers])
