@@ -11,6 +11,7 @@ import json
 import logging
 import os
 import socket
+import sys
 import time
 
 from colmar import jsonout
@@ -37,17 +38,20 @@ def _check_reachable(address: str) -> None:
 
 
 def connect_cluster(address: str | None) -> None:
-    # Ray 2.60 clusters use token auth; a client reads ~/.ray/auth_token only in this mode, set before import.
-    os.environ.setdefault("RAY_AUTH_MODE", "token")
+    address = address or os.environ.get("RAY_ADDRESS") or "auto"
+    if address != "auto":
+        _check_reachable(address)
+    if "ray" not in sys.modules:
+        # Ray 2.60 clusters use token auth; a client reads ~/.ray/auth_token only in this mode, which Ray reads
+        # at import. Set once Ray is imported, it would reach only the processes this one starts, and a local
+        # cluster started later here would then refuse its own driver.
+        os.environ.setdefault("RAY_AUTH_MODE", "token")
     import ray
 
     from colmar.ray_session import NAMESPACE
 
     if ray.is_initialized():
         return
-    address = address or os.environ.get("RAY_ADDRESS") or "auto"
-    if address != "auto":
-        _check_reachable(address)
     try:
         ray.init(address=address, namespace=NAMESPACE, log_to_driver=False, logging_level=logging.WARNING)
     except ConnectionError as error:

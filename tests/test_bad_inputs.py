@@ -8,15 +8,10 @@ import pytest
 import trimesh
 
 from colmar.cli import main
+from conftest import one_line_error
 
 EVAL = ["evaluate", "--methods", "random", "--scenes", "procedural:3:rooms=1", "--seeds", "1", "--quiet"]
 SUBMIT = ["service", "submit", "--methods", "random", "--scenes", "procedural:3:rooms=1", "--seeds", "1"]
-
-
-def one_line_error(capsys) -> str:
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0, err
-    return err
 
 
 @pytest.mark.parametrize("args, message", [
@@ -115,3 +110,20 @@ def test_a_named_address_where_no_ray_answers_is_one_line_within_seconds(capsys)
     assert time.monotonic() - started < 10
     assert main(["service", "status", "--address", "nonsense"]) == 2
     assert "--address 'nonsense': expected HOST:PORT" in one_line_error(capsys)
+
+
+def test_a_service_command_leaves_a_later_local_ray_working(capsys):
+    # Once Ray is imported, its auth mode is fixed; setting RAY_AUTH_MODE then only reached the GCS of the
+    # next local cluster, which refused its own driver (every later Ray test of a CI run failed).
+    import os
+
+    import ray
+
+    mode = os.environ.get("RAY_AUTH_MODE")
+    assert main(["service", "status", "--address", "127.0.0.1:1"]) == 2
+    assert os.environ.get("RAY_AUTH_MODE") == mode
+    ray.init(num_cpus=1, include_dashboard=False)
+    try:
+        assert ray.get(ray.put(7)) == 7
+    finally:
+        ray.shutdown()
