@@ -53,6 +53,7 @@ class RayWorkerPool:
         plain = to_dict(config)
         self.workers = [RolloutWorker.options(num_cpus=config.train.worker_cpus, scheduling_strategy="SPREAD")
                         .remote(plain, index) for index in range(config.train.workers)]
+        self.size = len(self.workers)
         self._weights_ref = None
         self._in_flight: dict = {}  # async mode: object ref of each worker's running collection -> worker index
 

@@ -8,7 +8,7 @@ import torch
 
 from colmar.cli import main
 from colmar.config import load_config
-from colmar.errors import ConfigError
+from colmar.errors import ColmarError, ConfigError
 from colmar.plots import plot_training
 from colmar.train import checkpoint as ckpt
 from colmar.train.config import ExperimentConfig
@@ -234,6 +234,23 @@ def test_refuses_to_overwrite_an_existing_run(tmp_path):
     Trainer(ci_config("train.iterations=1"), run_dir).run(show_progress=False)
     with pytest.raises(Exception, match="already holds a run"):
         Trainer(ci_config(), run_dir)
+
+
+def test_init_from_starts_the_weights_from_a_checkpoint_with_a_fresh_optimizer_and_counters(tmp_path):
+    source = tmp_path / "source"
+    Trainer(ci_config("train.iterations=1"), source).run(show_progress=False)
+    trained = ckpt.load_checkpoint(ckpt.latest_checkpoint(source))["learner"]["model"]
+    tuned = Trainer(ci_config(f"train.init_from={ckpt.latest_checkpoint(source)}", "train.iterations=1"),
+                    tmp_path / "tuned")
+    assert all(torch.equal(value, trained[key]) for key, value in tuned.learner.model.state_dict().items())
+    assert tuned.iteration == 0 and not tuned.learner.optimizer.state
+    tuned.run(show_progress=False)
+    assert read_metrics(tmp_path / "tuned")[-1]["iteration"] == 1
+    with pytest.raises(ColmarError, match=r"train.init_from .*ckpt_000001.pt: its network differs from this "
+                                          r"run's at 'hint_prior.weight'"):
+        Trainer(ci_config(f"train.init_from={ckpt.latest_checkpoint(source)}", "policy.hint=frontier"),
+                tmp_path / "other")
+    assert not (tmp_path / "other").exists()  # refused before the run directory is made
 
 
 def test_training_with_action_masking(tmp_path):

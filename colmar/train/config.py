@@ -43,6 +43,11 @@ class TrainConfig:
                        choices=("sync", "async"))
     max_policy_lag: int = option(1, "async: fragments collected more than this many updates ago are dropped "
                                     "(and counted in stale_fragments)", low=0)
+    init_from: str | None = option(None, "start the policy's weights (not the optimizer or the counters) from "
+                                         "this training checkpoint or exported policy file, e.g. "
+                                         "colmar/policy/pretrained/colmar.pt (fine-tuning); its network settings "
+                                         "must be this run's. A resumed run ignores it: its checkpoint holds the "
+                                         "weights")
 
 
 TEACHERS = ("none", "frontier", "greedy", "oracle")

@@ -49,6 +49,8 @@ class Collection:
 
 
 class WorkerPool(Protocol):
+    size: int  # rollout workers: the length of `states()`
+
     def broadcast(self, weights: dict[str, torch.Tensor], version: int) -> None: ...
 
     def collect(self, steps: int, version: int) -> Collection:
@@ -69,6 +71,8 @@ class WorkerPool(Protocol):
 
 class LocalWorkers:
     """All rollouts in the trainer's process: for debugging, tests and `--workers 0`."""
+
+    size = 1
 
     def __init__(self, config: ExperimentConfig):
         self.collector = RolloutCollector(config, worker_index=0)
@@ -137,6 +141,8 @@ class Trainer:
         if resume:
             self._resume()
         else:
+            if config.train.init_from:
+                self._init_weights(config.train.init_from)
             self._create_run_dir()
         self.pool = pool
         self.evaluation_hook = evaluation_hook
@@ -162,6 +168,16 @@ class Trainer:
         kept = [line for line in metrics.read_text().splitlines()
                 if line.strip() and json.loads(line)["iteration"] <= self.iteration]
         metrics.write_text("".join(line + "\n" for line in kept))
+
+    def _init_weights(self, path: str) -> None:
+        weights = ckpt.load_checkpoint(path)["learner"]["model"]
+        own = self.learner.model.state_dict()
+        differ = sorted(set(own) ^ set(weights)) or [key for key in own if own[key].shape != weights[key].shape]
+        if differ:
+            raise ColmarError(f"train.init_from {path}: its network differs from this run's at {differ[0]!r} "
+                              f"({len(differ)} tensors differ); train with the policy settings it was trained with "
+                              "(its config.yaml)")
+        self.learner.model.load_state_dict(weights)
 
     def _save_checkpoint(self) -> Path:
         payload = {"learner": self.learner.state_dict(), "iteration": self.iteration, "env_steps": self.env_steps,
@@ -252,9 +268,9 @@ class Trainer:
         states, self.collector_states = self.collector_states, None
         if states is None:
             return
-        if len(states) != len(self.pool.states()):
+        if len(states) != self.pool.size:
             print(f"colmar: warning: the checkpoint holds {len(states)} workers' states and this run has "
-                  f"{len(self.pool.states())} workers: they start new episodes (the run continues, not exactly)",
+                  f"{self.pool.size} workers: they start new episodes (the run continues, not exactly)",
                   file=sys.stderr)
             return
         self.pool.restore(states)
