@@ -42,6 +42,7 @@ class EpisodeRecorder:
         self.env = env
         self.camera = PinholeCamera(width, height, env.config.sensor.hfov_deg, env.config.sensor.max_range)
         self.rgb, self.depth, self.poses, self.steps = [], [], [], []
+        self.floor_maps = []  # the team's top-down occupancy/frontier map at every step (the viewer's floor)
 
     def record(self, env: ReconstructionEnv) -> None:
         depth, rgb = env.scene.renderer.render(self.camera, extrinsic_matrices(env.poses),
@@ -50,6 +51,7 @@ class EpisodeRecorder:
         self.depth.append(depth)
         self.poses.append(env.poses.copy())
         self.steps.append(np.full(len(env.poses), len(self.steps)))
+        self.floor_maps.append(env.team_map.top_down())
 
     def save(self, folder: str | Path, row: dict, source, coverage_curve: list | None = None) -> Path:
         """Write the episode folder. Files are written to a staging folder inside it and moved in when all
@@ -67,6 +69,9 @@ class EpisodeRecorder:
                                 depth=np.concatenate(self.depth), poses=poses, extrinsics=extrinsic_matrices(poses),
                                 step=np.concatenate(self.steps),
                                 agent=np.tile(np.arange(len(self.env.poses)), len(self.poses)))
+            grid = self.env.scene.grid
+            np.savez_compressed(staging / "floor_maps.npz", codes=np.stack(self.floor_maps),
+                                origin=grid.origin, cell_size=grid.cell_size)
             points, colors = self.env.team_map.tsdf.extract_point_cloud()
             np.savez_compressed(staging / "tsdf_points.npz", points=points, colors=colors)
             self.env.team_map.tsdf.extract_mesh().export(staging / "tsdf_mesh.ply")
@@ -80,7 +85,8 @@ class EpisodeRecorder:
                     "scene": dataclasses.asdict(_absolute(source)), "metrics": row,
                     "env_config": dataclasses.asdict(self.env.config), "coverage_curve": coverage_curve}
             (staging / "episode.json").write_text(jsonout.dumps(meta, indent=2) + "\n")
-            for name in ("views.npz", "tsdf_points.npz", "tsdf_mesh.ply", "test_views.npz", "episode.json"):
+            for name in ("views.npz", "floor_maps.npz", "tsdf_points.npz", "tsdf_mesh.ply", "test_views.npz",
+                         "episode.json"):
                 os.replace(staging / name, folder / name)
         finally:
             shutil.rmtree(staging, ignore_errors=True)

@@ -18,6 +18,7 @@ from colmar import cli
 viser = pytest.importorskip("viser", reason="viser (the `view` extra) is not installed")
 
 from colmar.view.app import build_page  # noqa: E402  (needs viser)
+from colmar.view.palette import floor_map_image  # noqa: E402
 from colmar.view.targets import ViewTarget, resolve_target  # noqa: E402
 
 CHROMIUM = shutil.which("chromium")
@@ -47,10 +48,16 @@ def test_step_slider_replays_the_frustums_and_the_scene_tree_names_every_part(se
         episode.slider.value = step
         assert episode.shown_frustums == agents * (step + 1)  # the start poses and one view per step
     pose_before = episode.poses[0].position.copy()
+    floor_before = episode.floor_map.image.copy()
     episode.slider.value = 6
     assert not np.allclose(pose_before, episode.poses[0].position)  # the pose follows the step
+    # The floor shows the team map at the step: more of it known after 6 steps than after 1.
+    unknown = np.all(episode.floor_map.image == 255, axis=-1).mean()
+    assert unknown < np.all(floor_before == 255, axis=-1).mean()
+    codes = episode.episode.floor_maps.codes
+    assert len(codes) == 7 and np.array_equal(episode.floor_map.image, floor_map_image(codes[6]))
     names = ["/scene_mesh", "/tsdf_mesh", "/trajectories/agent_0", "/trajectories/agent_1",
-             "/frustums/step_000_agent_0", "/frustums/step_006_agent_1"]
+             "/frustums/step_000_agent_0", "/frustums/step_006_agent_1", "/floor_map"]
     assert all(server.scene.get_handle_by_name(name) is not None for name in names)
     episode.select_view(3)  # what a click on that frustum does
     assert "agent 1 at step 1" in episode.view_caption.content

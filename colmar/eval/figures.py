@@ -11,11 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from colmar.mapping.occupancy import TOP_FREE, TOP_FRONTIER, TOP_OCCUPIED, TOP_UNKNOWN
+from colmar.mapping.occupancy import TOP_COLOURS
 
 PROGRESS_STEPS = (10, 100, 200)
-_MAP_COLOURS = {TOP_UNKNOWN: (1.0, 1.0, 1.0), TOP_FREE: (0.68, 0.85, 0.95), TOP_FRONTIER: (0.1, 0.7, 0.2),
-                TOP_OCCUPIED: (0.85, 0.1, 0.1)}
 
 
 class EpisodeMaps:
@@ -40,7 +38,7 @@ def _extent(grid) -> list[float]:
 def _draw_map(axis, top: np.ndarray, grid) -> None:
     from matplotlib.colors import ListedColormap
 
-    palette = ListedColormap([_MAP_COLOURS[code] for code in (TOP_UNKNOWN, TOP_FREE, TOP_FRONTIER, TOP_OCCUPIED)])
+    palette = ListedColormap(TOP_COLOURS / 255.0)
     axis.imshow(top.T, origin="lower", extent=_extent(grid), cmap=palette, vmin=0, vmax=3, interpolation="nearest")
     axis.set_xlabel("x (m)")
     axis.set_ylabel("y (m)")

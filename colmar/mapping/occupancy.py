@@ -25,6 +25,9 @@ TOP_FREE = np.uint8(1)
 TOP_FRONTIER = np.uint8(2)
 TOP_OCCUPIED = np.uint8(3)
 _TOP_CODE = np.array([TOP_UNKNOWN, TOP_FREE, TOP_OCCUPIED], dtype=np.uint8)  # indexed by state
+# RGB of each top-down code, for the figures and the viewer: unknown white, free light blue, frontier
+# green, occupied red.
+TOP_COLOURS = np.array([(255, 255, 255), (173, 217, 242), (26, 179, 51), (217, 26, 26)], np.uint8)
 
 # Carving stops this many cells (Euclidean, along the ray) before the surface point,
 # so the surface cell itself is not freed.

@@ -14,6 +14,18 @@ from colmar.geometry import PinholeCamera
 
 
 @dataclass
+class FloorMaps:
+    """The team's top-down map after each step (colmar.mapping.occupancy's TOP_* codes), on the scene grid."""
+
+    codes: np.ndarray  # (S, X, Y) uint8: S = the steps + 1 (the start), cell [i, j] at x = origin_x + i * cell
+    origin: np.ndarray  # (3,) the grid's corner in metres (its lowest z is the floor)
+    cell_size: float  # metres
+
+    def at(self, step: int) -> np.ndarray:
+        return self.codes[min(step, len(self.codes) - 1)]
+
+
+@dataclass
 class Episode:
     """A saved episode's views, in the order the rollout recorded them (V views: steps x agents)."""
 
@@ -28,6 +40,7 @@ class Episode:
     metrics: dict  # the episode's results row
     tsdf_mesh: Path | None  # the team's fused mesh, where saved
     coverage_curve: list | None  # coverage % after steps 1..T (episode.json's, or its evaluation job's)
+    floor_maps: FloorMaps | None = None  # None for an episode saved before they were
 
     @property
     def last_step(self) -> int:
@@ -97,7 +110,15 @@ def load_episode(folder: Path, coverage_curve: list | None = None) -> Episode:
                    extrinsics=np.stack([view[2] for view in views]), steps=steps, agents=agents,
                    scene=SceneSource(**meta["scene"]), metrics=meta["metrics"],
                    tsdf_mesh=tsdf_mesh if tsdf_mesh.is_file() else None,
-                   coverage_curve=coverage_curve or meta.get("coverage_curve"))
+                   coverage_curve=coverage_curve or meta.get("coverage_curve"), floor_maps=_floor_maps(folder))
+
+
+def _floor_maps(folder: Path) -> FloorMaps | None:
+    path = folder / "floor_maps.npz"
+    if not path.is_file():
+        return None
+    with np.load(path) as arrays:
+        return FloorMaps(codes=arrays["codes"], origin=arrays["origin"], cell_size=float(arrays["cell_size"]))
 
 
 def load_reconstruction(folder: Path, episode_folder: Path | None = None) -> Reconstruction:

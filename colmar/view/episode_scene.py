@@ -1,6 +1,7 @@
 """One saved episode in a viser scene: each agent's trajectory and one camera frustum per saved view
 (in the agent's colour, the view's RGB on it), the agents' poses at the chosen step, the team's fused
-TSDF mesh, and a GUI folder with the step slider, the coverage so far and the clicked view's RGB-D."""
+TSDF mesh, the team's occupancy/frontier map at that step on the floor, and a GUI folder with the step
+slider, the coverage so far and the clicked view's RGB-D."""
 
 from __future__ import annotations
 
@@ -9,17 +10,18 @@ import trimesh
 
 from colmar.view.data import Episode
 from colmar.view.geometry import camera_pose
-from colmar.view.palette import agent_colour, depth_image
+from colmar.view.palette import agent_colour, depth_image, floor_map_image
 
 VIEW_FRUSTUM_SCALE = 0.12  # metres: small beside a room, still easy to click
 POSE_FRUSTUM_SCALE = 0.3  # the agents' current poses stand out from the views behind them
 TRAJECTORY_THICKNESS = 0.02  # metres
+FLOOR_MAP_LIFT = 0.02  # metres above the grid's floor, so the scene's own floor does not hide the map
 
 
 class EpisodeScene:
     """Scene nodes under `root` ("" for the top level; `{root}/frustums/...`, `{root}/trajectories/agent_K`,
-    `{root}/poses/agent_K`, `{root}/tsdf_mesh`) and a GUI folder; `show_step(k)` replays the episode
-    to step k: the frustums of the views up to k, the poses at k."""
+    `{root}/poses/agent_K`, `{root}/tsdf_mesh`, `{root}/floor_map`) and a GUI folder; `show_step(k)`
+    replays the episode to step k: the frustums of the views up to k, the poses and the floor map at k."""
 
     def __init__(self, server, episode: Episode, root: str):
         self.episode = episode
@@ -29,6 +31,7 @@ class EpisodeScene:
         self.trajectories = [self._add_trajectory(server, agent) for agent in range(episode.agent_count)]
         self.frustums = [self._add_view_frustum(server, index) for index in range(len(episode.steps))]
         self.poses = [self._add_pose(server, agent) for agent in range(episode.agent_count)]
+        self.floor_map = self._add_floor_map(server)
         self.folder = server.gui.add_folder(f"episode: {episode.label}")
         with self.folder:
             server.gui.add_markdown(self._summary())
@@ -38,6 +41,10 @@ class EpisodeScene:
             if self.tsdf_mesh is not None:
                 tsdf_toggle = server.gui.add_checkbox("team's TSDF mesh", initial_value=False)
                 tsdf_toggle.on_update(lambda _: setattr(self.tsdf_mesh, "visible", tsdf_toggle.value))
+            if self.floor_map is not None:
+                self.floor_toggle = server.gui.add_checkbox("team's map on the floor (white unknown, blue free, "
+                                                            "green frontier, red occupied)", initial_value=True)
+                self.floor_toggle.on_update(lambda _: setattr(self.floor_map, "visible", self.floor_toggle.value))
             self.view_caption = server.gui.add_markdown("")
             self.rgb = server.gui.add_image(episode.rgb[0], label="RGB")
             self.depth = server.gui.add_image(depth_image(episode.depth[0], episode.camera.max_range),
@@ -56,6 +63,8 @@ class EpisodeScene:
         for agent, pose in enumerate(self.poses):
             view = self._view_of(agent, step)
             pose.wxyz, pose.position = camera_pose(episode.extrinsics[view])
+        if self.floor_map is not None and step != self.step:
+            self.floor_map.image = floor_map_image(episode.floor_maps.at(step))
         coverage = episode.coverage_at(step)
         final = episode.metrics.get("coverage")
         if coverage is not None:
@@ -86,6 +95,8 @@ class EpisodeScene:
             frustum.visible = visible and bool(view_step <= self.step)
         if self.tsdf_mesh is not None and not visible:
             self.tsdf_mesh.visible = False
+        if self.floor_map is not None:
+            self.floor_map.visible = visible and self.floor_toggle.value
         self.folder.visible = visible
 
     def _view_of(self, agent: int, step: int) -> int:
@@ -107,6 +118,16 @@ class EpisodeScene:
         if not len(mesh.faces):  # nothing fused: no mesh to toggle
             return None
         return server.scene.add_mesh_trimesh(f"{self.root}/tsdf_mesh", mesh, visible=False)
+
+    def _add_floor_map(self, server):
+        floor = self.episode.floor_maps
+        if floor is None:
+            return None
+        size = np.array(floor.codes.shape[1:]) * floor.cell_size
+        centre = (*(floor.origin[:2] + size / 2), floor.origin[2] + FLOOR_MAP_LIFT)
+        return server.scene.add_image(f"{self.root}/floor_map", floor_map_image(floor.at(0)), float(size[0]),
+                                      float(size[1]), format="png", position=centre, cast_shadow=False,
+                                      receive_shadow=False)
 
     def _add_trajectory(self, server, agent: int):
         episode = self.episode
