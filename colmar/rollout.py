@@ -71,7 +71,8 @@ class EpisodeRecorder:
                                 agent=np.tile(np.arange(len(self.env.poses)), len(self.poses)))
             grid = self.env.scene.grid
             np.savez_compressed(staging / "floor_maps.npz", codes=np.stack(self.floor_maps),
-                                origin=grid.origin, cell_size=grid.cell_size)
+                                origin=grid.origin[:2], cell_size=grid.cell_size,
+                                floor_height=self.env.scene.floor_height)
             points, colors = self.env.team_map.tsdf.extract_point_cloud()
             np.savez_compressed(staging / "tsdf_points.npz", points=points, colors=colors)
             self.env.team_map.tsdf.extract_mesh().export(staging / "tsdf_mesh.ply")

@@ -237,3 +237,14 @@ def test_cli_scenes_prepare_fills_the_disk_cache_in_worker_processes(tmp_path, m
     assert len(list((tmp_path / "cache").glob("*.npz"))) == 3
     assert main(["scenes", "prepare", spec, "--workers", "0"]) == 2
     assert "--workers 0" in capsys.readouterr().err
+
+
+def test_the_floor_is_found_under_the_flight_volume_whichever_way_the_normals_face():
+    from conftest import box_room
+
+    from colmar.scenes.scene import Scene
+
+    assert abs(Scene("box", box_room(obstacle=True)).floor_height) < 1e-6  # outward normals: the floor faces down
+    # A 10 cm slab across the floor, 5 cm above and below it: the floor is the slab's top, not the lowest point.
+    slab = trimesh.util.concatenate([box_room(), trimesh.creation.box(extents=(6.2, 5.2, 0.1))])
+    assert abs(Scene("slab", slab).floor_height - 0.05) < 1e-6

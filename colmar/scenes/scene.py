@@ -71,6 +71,17 @@ class Scene:
         self.flight_band = (int(z_cells[0]), int(z_cells[-1]) + 1)  # z-index range [lo, hi)
 
     @cached_property
+    def floor_height(self) -> float:
+        """z of the floor under the flight volume: the median first hit straight down from its cells (a mesh's
+        lowest point may be a slab's underside, and its normals may face either way)."""
+        cells = np.argwhere(self.flight_mask)
+        centres = self.grid.origin + (cells[:: max(1, len(cells) // 2000)] + 0.5) * self.grid.cell_size
+        down = np.broadcast_to(np.array([0.0, 0.0, -1.0]), centres.shape)
+        t = self.renderer.first_hit(centres, down)
+        hit = np.isfinite(t)
+        return float(np.median(centres[hit, 2] - t[hit])) if hit.any() else float(self.bounds[0, 2])
+
+    @cached_property
     def content_hash(self) -> str:
         digest = hashlib.sha256()
         digest.update(np.ascontiguousarray(self.mesh.vertices, dtype=np.float32).tobytes())

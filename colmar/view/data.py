@@ -18,8 +18,9 @@ class FloorMaps:
     """The team's top-down map after each step (colmar.mapping.occupancy's TOP_* codes), on the scene grid."""
 
     codes: np.ndarray  # (S, X, Y) uint8: S = the steps + 1 (the start), cell [i, j] at x = origin_x + i * cell
-    origin: np.ndarray  # (3,) the grid's corner in metres (its lowest z is the floor)
+    origin: np.ndarray  # (2,) x, y of the grid's corner in metres
     cell_size: float  # metres
+    floor_height: float  # z of the scene's floor (Scene.floor_height), metres
 
     def at(self, step: int) -> np.ndarray:
         return self.codes[min(step, len(self.codes) - 1)]
@@ -118,7 +119,8 @@ def _floor_maps(folder: Path) -> FloorMaps | None:
     if not path.is_file():
         return None
     with np.load(path) as arrays:
-        return FloorMaps(codes=arrays["codes"], origin=arrays["origin"], cell_size=float(arrays["cell_size"]))
+        return FloorMaps(codes=arrays["codes"], origin=arrays["origin"], cell_size=float(arrays["cell_size"]),
+                         floor_height=float(arrays["floor_height"]))
 
 
 def load_reconstruction(folder: Path, episode_folder: Path | None = None) -> Reconstruction:

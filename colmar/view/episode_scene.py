@@ -15,7 +15,7 @@ from colmar.view.palette import agent_colour, depth_image, floor_map_image
 VIEW_FRUSTUM_SCALE = 0.12  # metres: small beside a room, still easy to click
 POSE_FRUSTUM_SCALE = 0.3  # the agents' current poses stand out from the views behind them
 TRAJECTORY_THICKNESS = 0.02  # metres
-FLOOR_MAP_LIFT = 0.02  # metres above the grid's floor, so the scene's own floor does not hide the map
+FLOOR_MAP_LIFT = 0.03  # metres above the scene's floor, which would hide a map laid on it (and rugs)
 
 
 class EpisodeScene:
@@ -124,7 +124,7 @@ class EpisodeScene:
         if floor is None:
             return None
         size = np.array(floor.codes.shape[1:]) * floor.cell_size
-        centre = (*(floor.origin[:2] + size / 2), floor.origin[2] + FLOOR_MAP_LIFT)
+        centre = (*(floor.origin + size / 2), floor.floor_height + FLOOR_MAP_LIFT)
         return server.scene.add_image(f"{self.root}/floor_map", floor_map_image(floor.at(0)), float(size[0]),
                                       float(size[1]), format="png", position=centre, cast_shadow=False,
                                       receive_shadow=False)
