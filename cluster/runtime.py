@@ -56,26 +56,54 @@ class RayWorkerPool:
         self.size = len(self.workers)
         self._weights_ref = None
         self._in_flight: dict = {}  # async mode: object ref of each worker's running collection -> worker index
+        self._submitted: dict = {}  # object ref of each running collection -> when it was submitted (monotonic)
+        self._killed: set = set()  # refs of collections whose worker was killed as hung
+        self._starting = set(range(self.size))  # workers whose constructor may still run (see _submit)
 
     def broadcast(self, weights, version: int) -> None:
         self._weights_ref = ray.put(weights)  # one copy in the object store, read by every worker
         self._version = version
 
     def _submit(self, index: int, steps: int):
-        return self.workers[index].collect.remote(self._weights_ref, self._version, steps)
+        ref = self.workers[index].collect.remote(self._weights_ref, self._version, steps)
+        # A (re)started worker's first collection also waits for its constructor (scene preloading): not timed.
+        self._submitted[ref] = None if index in self._starting else time.monotonic()
+        return ref
+
+    def _next_done(self, pending: dict, events: list):
+        """The first of `pending` (object ref -> worker index) to finish. A worker alive but silent for
+        train.worker_timeout_s is killed (Ray restarts it), so its ref then ends with a worker failure."""
+        timeout = self.config.train.worker_timeout_s
+        while True:
+            watched = [self._submitted[ref] for ref in pending
+                       if ref not in self._killed and self._submitted[ref] is not None]
+            wait_s = max(0.0, min(watched) + timeout - time.monotonic()) if timeout and watched else None
+            done, _ = ray.wait(list(pending), num_returns=1, timeout=wait_s)
+            if done:
+                self._submitted.pop(done[0], None)
+                self._killed.discard(done[0])
+                self._starting.discard(pending[done[0]])
+                return done[0]
+            for ref, index in pending.items():
+                submitted = self._submitted[ref]
+                if ref not in self._killed and submitted is not None and time.monotonic() - submitted >= timeout:
+                    events.append({"event": "worker_hung", "worker": index, "after_s": timeout, "time": time.time()})
+                    ray.kill(self.workers[index], no_restart=False)
+                    self._killed.add(ref)
 
     def collect(self, steps: int, version: int) -> Collection:
         pending = {self._submit(index, steps): index for index in range(len(self.workers))}
         fragments, events, retried = [], [], set()
         while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            index = pending.pop(done[0])
+            done = self._next_done(pending, events)
+            index = pending.pop(done)
             try:
-                fragments.append(ray.get(done[0]))
+                fragments.append(ray.get(done))
             except WORKER_FAILURES as error:
                 event = {"event": "worker_failed", "worker": index, "error": type(error).__name__,
                          "time": time.time(), "action": self.config.train.on_worker_failure}
                 events.append(event)
+                self._starting.add(index)
                 if self.config.train.on_worker_failure == "recollect" and index not in retried:
                     retried.add(index)
                     self._wait_until_restarted(index)
@@ -90,13 +118,14 @@ class RayWorkerPool:
                 self._in_flight[self._submit(index, steps)] = index
         fragments, events, stale = [], [], 0
         while len(fragments) < count:
-            done, _ = ray.wait(list(self._in_flight), num_returns=1)
-            index = self._in_flight.pop(done[0])
+            done = self._next_done(self._in_flight, events)
+            index = self._in_flight.pop(done)
             try:
-                fragment = ray.get(done[0])
+                fragment = ray.get(done)
             except WORKER_FAILURES as error:
                 events.append({"event": "worker_failed", "worker": index, "error": type(error).__name__,
                                "time": time.time(), "action": "recollect"})
+                self._starting.add(index)
                 self._wait_until_restarted(index)
             else:
                 if fragment.policy_version < oldest_version:

@@ -114,6 +114,35 @@ def test_recollect_mode_fetches_the_lost_fragment_again(local_ray, tmp_path):
     assert rows[1]["fragments"] == 2 and rows[1]["events"][0]["action"] == "recollect"
 
 
+class HangDuringCollection(RayWorkerPool):
+    """Worker 1 stops answering, alive, in iteration 2: its collection sleeps for an hour."""
+
+    def collect(self, steps, version):
+        self.calls = getattr(self, "calls", 0) + 1
+        if self.calls == 2:
+            def hang(actor):
+                actor.collector.collect = lambda steps: time.sleep(3600)
+                return True
+
+            ray.get(self.workers[1].__ray_call__.remote(hang))
+        return super().collect(steps, version)
+
+
+def test_a_hung_worker_is_killed_after_the_timeout_and_the_run_goes_on(local_ray, tmp_path):
+    config = ci_config("train.iterations=3", "train.worker_timeout_s=15", "train.on_worker_failure=recollect",
+                       "ppo.rollout_steps=48", "env.budget=48")
+    started = time.monotonic()
+    Trainer(config, tmp_path / "run", pool=HangDuringCollection(config)).run(show_progress=False)
+    assert time.monotonic() - started < 600  # not the hour the worker sleeps
+    rows = read_metrics(tmp_path / "run")
+    assert [row["iteration"] for row in rows] == [1, 2, 3]
+    assert "events" not in rows[0]  # the first collection, which waits for the constructors, is not timed
+    events = rows[1]["events"]
+    assert [(event["event"], event["worker"]) for event in events] == [("worker_hung", 1), ("worker_failed", 1)]
+    assert rows[1]["fragments"] == 2  # killed, restarted by Ray, and its fragment collected again
+    assert rows[2]["fragments"] == 2 and "events" not in rows[2]
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -31,6 +31,9 @@ class TrainConfig:
     keep_checkpoints: int = option(3, "keep the last K checkpoints", low=1)
     on_worker_failure: str = option("drop", "a dead worker's fragment is dropped or re-collected",
                                     choices=("drop", "recollect"))
+    worker_timeout_s: float = option(600.0, "a worker whose fragment takes longer is taken as hung: killed, "
+                                            "restarted and handled as a dead one (on_worker_failure); 0: never",
+                                     low=0.0)
     eval_every: int = option(0, "submit an evaluation job every N iterations (0: never)", low=0)
     max_skipped_updates: int = option(3, "stop after this many consecutive updates undone for a non-finite loss "
                                          "or gradient (each is logged as an event)", low=1)
