@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +12,7 @@ from colmar.baselines import make_policy, method_label
 from colmar.env import EnvConfig, ReconstructionEnv
 from colmar.geometry import PinholeCamera, extrinsic_matrices
 from colmar.metrics import coverage_curve_auc
+from colmar.staging import staged_result
 
 SAVED_VIEW_SIZE = (128, 96)  # RGB-D saved for 3DGS, beside the 64x64 policy view (DESIGN.md)
 # Colour of the saved views (and of the test views scored against them) is box-filtered over
@@ -54,16 +52,11 @@ class EpisodeRecorder:
         self.floor_maps.append(env.team_map.top_down())
 
     def save(self, folder: str | Path, row: dict, source, coverage_curve: list | None = None) -> Path:
-        """Write the episode folder. Files are written to a staging folder inside it and moved in when all
-        are complete, episode.json (what makes a folder an episode) last: an interrupted save leaves no
-        truncated file and nothing that reads as an episode."""
+        """Write the episode folder (`staged_result`: episode.json, what makes a folder an episode, last; an
+        interrupted save leaves no truncated file and nothing that reads as an episode)."""
         from colmar.splat.testviews import render_test_views
 
-        folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / "episode.json").unlink(missing_ok=True)  # an episode being replaced stops being one first
-        staging = Path(tempfile.mkdtemp(prefix=".saving-", dir=folder))
-        try:
+        with staged_result(folder, "episode.json") as staging:
             poses = np.concatenate(self.poses)
             np.savez_compressed(staging / "views.npz", rgb=np.concatenate(self.rgb),
                                 depth=np.concatenate(self.depth), poses=poses, extrinsics=extrinsic_matrices(poses),
@@ -86,12 +79,7 @@ class EpisodeRecorder:
                     "scene": dataclasses.asdict(_absolute(source)), "metrics": row,
                     "env_config": dataclasses.asdict(self.env.config), "coverage_curve": coverage_curve}
             (staging / "episode.json").write_text(jsonout.dumps(meta, indent=2) + "\n")
-            for name in ("views.npz", "floor_maps.npz", "tsdf_points.npz", "tsdf_mesh.ply", "test_views.npz",
-                         "episode.json"):
-                os.replace(staging / name, folder / name)
-        finally:
-            shutil.rmtree(staging, ignore_errors=True)
-        return folder
+        return Path(folder)
 
 
 def _absolute(source):

@@ -60,10 +60,25 @@ def test_an_interrupted_save_leaves_no_episode_and_no_truncated_file(tmp_path, m
     monkeypatch.setattr(testviews, "render_test_views", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
     assert main([*args, "--overwrite", "--seed", "2"]) == 130  # Ctrl-C while the episode is being written
     # The earlier episode stopped being one before anything was replaced; nothing half-written is left.
-    assert sorted(path.name for path in out.iterdir()) == ["test_views.npz", "tsdf_mesh.ply", "tsdf_points.npz",
-                                                           "views.npz"]
+    assert sorted(path.name for path in out.iterdir()) == ["floor_maps.npz", "test_views.npz", "tsdf_mesh.ply",
+                                                           "tsdf_points.npz", "views.npz"]
     assert main(["reconstruct", str(out), "--out", str(tmp_path / "rec")]) == 2
     assert "episode.json" in capsys.readouterr().err
+
+
+def test_a_fit_interrupted_while_scored_keeps_the_fit_and_nothing_that_reads_as_one(tmp_path, monkeypatch):
+    from colmar.splat import fit
+
+    episode, out = tmp_path / "episode", tmp_path / "fit"
+    assert main(["rollout", "--scene", "procedural:3:rooms=1", "--budget", "2", "--save-episode", str(episode),
+                 "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
+    assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "2"]) == 0
+    earlier = (out / "gaussians.ply").read_bytes()
+    monkeypatch.setattr(fit, "evaluate_views", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "3", "--overwrite"]) == 130
+    names = sorted(path.name for path in out.iterdir())
+    assert "metrics.json" not in names and not [name for name in names if name.startswith(".")]
+    assert (out / "gaussians.ply").read_bytes() != earlier  # the new fit (minutes on a real episode) is kept
 
 
 def test_outputs_and_flag_keys_are_checked_before_any_episode(tmp_path, capsys):

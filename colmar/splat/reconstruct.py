@@ -23,6 +23,7 @@ import numpy as np
 from colmar import jsonout
 from colmar.errors import ColmarError, ConfigError
 from colmar.geometry import PinholeCamera, camera_center
+from colmar.staging import staged_result
 
 COMPARISON_COLUMNS = 4  # (ground truth | render) pairs a row; test_errors.png has twice as many tiles
 EPISODE_META_KEYS = ("camera", "scene", "env_config", "metrics")
@@ -218,39 +219,41 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
                               else (None, None))
     backend = usable_backend(backend)  # last: on a GPU its first use may build gsplat's kernels (minutes)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
-                                  config, backend=backend, progress=progress)
-    save_ply(params, out / "gaussians.ply")  # first: whatever happens next, the fit is kept
-    metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
-    test_rgb = np.stack([view[0] for view in test])
-    classes = pixel_classes(np.stack([view[1] for view in test]), masks)
-    shares = error_shares(rendered, test_rgb, classes)
-    train_psnr = episode_view_psnr(params, views, len(test), backend, config.eps2d)
-    nearest = nearest_episode_camera_m(test, views)
-    _save_grid(out / "test_views.png", _comparison_tiles([rendered], test), COMPARISON_COLUMNS)
-    if mesh_metrics is not None:
-        _save_grid(out / "test_views_tsdf_mesh.png", _comparison_tiles([mesh_rgb, rendered], test), 3)
-    else:  # an earlier fit's in this folder (--overwrite) would show another fit
-        (out / "test_views_tsdf_mesh.png").unlink(missing_ok=True)
-    _save_grid(out / "test_errors.png", _error_tiles(rendered, test, classes["unseen_surface"]),
-               2 * COMPARISON_COLUMNS)
-    result = {**{key: round(float(value), 4) for key, value in metrics.items()},
-              "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
-              "train_psnr": round(train_psnr, 4), "nearest_view_m": round(float(nearest.mean()), 3),
-              "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
-              "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
-              "scene": meta["metrics"].get("scene"), "seconds": round(time.perf_counter() - started, 1)}
-    if mesh_metrics is not None:
-        result["tsdf_mesh_psnr"] = mesh_metrics["psnr"]
-    per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
-    stored = {**result, "psnr_per_test_view": per_view,
-              "nearest_view_m_per_test_view": [round(float(value), 3) for value in nearest], "error_shares": shares,
-              "fit": _plain(stats), "fit_config": stats["config"],
-              **({"tsdf_mesh": mesh_metrics} if mesh_metrics is not None else {})}
-    (out / "metrics.json").write_text(jsonout.dumps(stored, indent=2) + "\n")
-    plot_psnr_by_distance({"3DGS": stored}, out / "psnr_by_distance.png",
-                          f"{result['scene']}: {len(test)} held-out test views, {len(views)} episode views")
+    # Written by staged_result: metrics.json (what makes the folder a fit) last; a fit that took minutes is
+    # kept even when its scoring fails.
+    with staged_result(out, "metrics.json", keep_on_failure=("gaussians.ply",)) as staging:
+        params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
+                                      config, backend=backend, progress=progress)
+        save_ply(params, staging / "gaussians.ply")
+        metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
+        test_rgb = np.stack([view[0] for view in test])
+        classes = pixel_classes(np.stack([view[1] for view in test]), masks)
+        shares = error_shares(rendered, test_rgb, classes)
+        train_psnr = episode_view_psnr(params, views, len(test), backend, config.eps2d)
+        nearest = nearest_episode_camera_m(test, views)
+        _save_grid(staging / "test_views.png", _comparison_tiles([rendered], test), COMPARISON_COLUMNS)
+        if mesh_metrics is not None:
+            _save_grid(staging / "test_views_tsdf_mesh.png", _comparison_tiles([mesh_rgb, rendered], test), 3)
+        else:  # an earlier fit's in this folder (--overwrite) would show another fit
+            (out / "test_views_tsdf_mesh.png").unlink(missing_ok=True)
+        _save_grid(staging / "test_errors.png", _error_tiles(rendered, test, classes["unseen_surface"]),
+                   2 * COMPARISON_COLUMNS)
+        result = {**{key: round(float(value), 4) for key, value in metrics.items()},
+                  "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
+                  "train_psnr": round(train_psnr, 4), "nearest_view_m": round(float(nearest.mean()), 3),
+                  "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
+                  "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
+                  "scene": meta["metrics"].get("scene"), "seconds": round(time.perf_counter() - started, 1)}
+        if mesh_metrics is not None:
+            result["tsdf_mesh_psnr"] = mesh_metrics["psnr"]
+        per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
+        stored = {**result, "psnr_per_test_view": per_view,
+                  "nearest_view_m_per_test_view": [round(float(value), 3) for value in nearest], "error_shares": shares,
+                  "fit": _plain(stats), "fit_config": stats["config"],
+                  **({"tsdf_mesh": mesh_metrics} if mesh_metrics is not None else {})}
+        (staging / "metrics.json").write_text(jsonout.dumps(stored, indent=2) + "\n")
+        plot_psnr_by_distance({"3DGS": stored}, staging / "psnr_by_distance.png",
+                              f"{result['scene']}: {len(test)} held-out test views, {len(views)} episode views")
     return result
 
 
