@@ -380,6 +380,10 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("id")
     show.add_argument("--json", action="store_true")
     show.set_defaults(handler=_service, action="show")
+    for reader in (status, show):
+        reader.add_argument("--store", metavar="DIR", default=None,
+                            help="read the jobs from DIR/jobs.sqlite (a `service start --dir DIR` folder), "
+                                 "read-only, whether or not its service runs: no Ray needed")
     for action_parser in (start, stop, submit, status, show):
         action_parser.add_argument("--address", default=None,
                                    help="Ray cluster address (default: RAY_ADDRESS, else the local `ray start` cluster)")

@@ -13,6 +13,7 @@ import os
 import socket
 import sys
 import time
+from pathlib import Path
 
 from colmar import jsonout
 from colmar.errors import ColmarError
@@ -146,10 +147,21 @@ def submit(args) -> int:
     return 0 if final["state"] == "done" else 1
 
 
-def status(args) -> int:
-    from services.evaluation import job, jobs
+def _job_reader(args):
+    """(job(id), jobs()) of the running service, or of the store in --store DIR (read-only; no Ray needed)."""
+    if args.store is None:
+        from services.evaluation import job, jobs
 
-    connect_cluster(args.address)
+        connect_cluster(args.address)
+        return job, jobs
+    from services.jobs import JobStore
+
+    store = JobStore(Path(args.store) / "jobs.sqlite", read_only=True)
+    return store.get, store.list
+
+
+def status(args) -> int:
+    job, jobs = _job_reader(args)
     entries = [job(args.id)] if args.id else jobs()
     if args.json:
         print(jsonout.dumps([{k: e[k] for k in ("id", "state", "attempts", "submitted", "started", "finished")}
@@ -162,9 +174,7 @@ def status(args) -> int:
 
 
 def show(args) -> int:
-    from services.evaluation import job
-
-    connect_cluster(args.address)
+    job, _ = _job_reader(args)
     entry = job(args.id)
     print(jsonout.dumps(entry) if args.json else describe_job(entry))
     return 0

@@ -96,7 +96,8 @@ def service_handle():
     handle = find_service()
     if handle is None:
         raise ColmarError(f"no evaluation service on this Ray cluster (actor {SERVICE_NAME!r}, namespace "
-                          f"{NAMESPACE!r}); start one with `colmar service start`")
+                          f"{NAMESPACE!r}); start one with `colmar service start`, or read a stopped one's jobs with "
+                          f"`colmar service status --store DIR`")
     return handle
 
 

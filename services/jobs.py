@@ -58,8 +58,14 @@ def check_job_id(job_id: str) -> str:
 class JobStore:
     """One SQLite file; every call opens its own connection, so threads and restarts share it safely."""
 
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
+    def __init__(self, path: str | Path, read_only: bool = False):
+        """`read_only`: read a store that exists (a stopped service's), never create or change it."""
+        self.path, self.read_only = Path(path), read_only
+        if read_only:
+            if not self.path.is_file():
+                raise ColmarError(f"{self.path}: no job store here (`colmar service start --dir DIR` makes "
+                                  f"DIR/jobs.sqlite)")
+            return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with self._connect() as db:
             db.execute("PRAGMA journal_mode=WAL")
@@ -70,8 +76,9 @@ class JobStore:
 
     @contextmanager
     def _connect(self) -> Iterator[sqlite3.Connection]:
+        target, uri = (f"file:{self.path.resolve()}?mode=ro", True) if self.read_only else (self.path, False)
         try:
-            db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)  # autocommit; BEGIN where needed
+            db = sqlite3.connect(target, timeout=30.0, isolation_level=None, uri=uri)  # autocommit; BEGIN where needed
         except sqlite3.Error as error:
             raise ColmarError(f"{self.path}: cannot open the job store ({error})") from error
         db.row_factory = sqlite3.Row

@@ -160,6 +160,26 @@ def test_store_requeues_interrupted_jobs_in_order_and_reports_corruption(tmp_pat
         JobStore(corrupt)
 
 
+def test_a_stopped_services_jobs_are_read_from_its_store_read_only_without_ray(tmp_path, capsys):
+    from colmar.cli import main
+
+    store = JobStore(tmp_path / "jobs.sqlite")
+    store.add("done-one", tiny_spec())
+    store.add("queued-one", tiny_spec(seeds="2"))
+    store.claim_next()
+    store.finish("done-one", error="boom")
+    before = (tmp_path / "jobs.sqlite").read_bytes()
+    assert main(["service", "status", "--store", str(tmp_path), "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert [(entry["id"], entry["state"]) for entry in listed] == [("done-one", "failed"), ("queued-one", "queued")]
+    assert main(["service", "show", "done-one", "--store", str(tmp_path)]) == 0
+    assert "traceback of the failure:\nboom" in capsys.readouterr().out
+    assert (tmp_path / "jobs.sqlite").read_bytes() == before  # read-only: the store is not touched
+    assert main(["service", "status", "--store", str(tmp_path / "elsewhere")]) == 2
+    assert f"{tmp_path / 'elsewhere' / 'jobs.sqlite'}: no job store here" in capsys.readouterr().err
+    assert not (tmp_path / "elsewhere").exists()
+
+
 def colmar_cli(*args, address, timeout=300):
     env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "WANDB_MODE": "offline"}
     done = subprocess.run([sys.executable, "-m", "colmar", "service", *args, "--address", address], env=env,
