@@ -142,7 +142,13 @@ def submit(args) -> int:
     print(f"{answer['id']}: {'queued' if answer['new'] else 'already submitted (same id and spec)'}")
     if not args.wait:
         return 0
-    final = wait_for([answer["id"]], timeout_s=args.timeout)[0]  # the finished job, result included
+    try:
+        final = wait_for([answer["id"]], timeout_s=args.timeout)[0]  # the finished job, result included
+    except KeyboardInterrupt:
+        print(f"colmar: stopped waiting; job {answer['id']} keeps running in the service: follow it with "
+              f"`colmar service status {answer['id']}`, see its result with `colmar service show {answer['id']}`",
+              file=sys.stderr)
+        return 130
     print(describe_job(final))
     return 0 if final["state"] == "done" else 1
 

@@ -127,3 +127,15 @@ def test_a_service_command_leaves_a_later_local_ray_working(capsys):
         assert ray.get(ray.put(7)) == 7
     finally:
         ray.shutdown()
+
+
+def test_ctrl_c_in_submit_wait_says_the_job_keeps_running_and_how_to_follow_it(monkeypatch, capsys):
+    from services import commands, evaluation
+
+    monkeypatch.setattr(commands, "connect_cluster", lambda address: None)
+    monkeypatch.setattr(evaluation, "submit", lambda spec, job_id: {"id": "job-7", "new": True})
+    monkeypatch.setattr(evaluation, "wait_for", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    assert main([*SUBMIT, "--wait"]) == 130
+    assert capsys.readouterr().err.strip() == (
+        "colmar: stopped waiting; job job-7 keeps running in the service: follow it with `colmar service status "
+        "job-7`, see its result with `colmar service show job-7`")
