@@ -213,8 +213,20 @@ def describe(cls, prefix: str = "", instance=None) -> list[tuple[str, str, str]]
         if dataclasses.is_dataclass(value):
             rows.extend(describe(type(value), path + ".", value))
         else:
-            rows.append((path, repr(value), spec.metadata.get("help", "")))
+            rows.append((path, repr(value), spec.metadata.get("help", "") + _bounds_text(spec.metadata)))
     return rows
+
+
+def _bounds_text(metadata) -> str:
+    """What `load_config` accepts for a field, as `colmar config` prints it after the help."""
+    low, high, choices = metadata.get("low"), metadata.get("high"), metadata.get("choices")
+    if choices:
+        return f" [one of: {', '.join(map(str, choices))}]"
+    if low is not None and high is not None:
+        return f" [{low:g} to {high:g}]"
+    if low is not None:
+        return f" [>= {low:g}]"
+    return f" [<= {high:g}]" if high is not None else ""
 
 
 def reject_flag_overrides(overrides: typing.Sequence[str], flags: dict[str, str]) -> None:

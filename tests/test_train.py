@@ -269,6 +269,7 @@ def test_every_config_key_is_documented_and_listed(capsys):
     assert main(["config", "--config", str(CI), "ppo.lr=0.002"]) == 0
     listed = capsys.readouterr().out
     assert "ppo.lr" in listed and "0.002" in listed and "env.sensor.width" in listed
+    assert "team size N [1 to 8]" in listed and "[one of: sync, async]" in listed  # what load_config accepts
 
 
 def test_the_trainer_applies_train_learner_threads(tmp_path):
