@@ -59,6 +59,7 @@ def plot_training(run_dir: str | Path, out: str | Path | None = None, window: in
         axis.plot(iterations, running_mean(values, window), color="C0", lw=2, label=f"running mean ({window})")
         axis.set_title(title)
         axis.set_xlabel("PPO update")
+        axis.ticklabel_format(axis="y", useOffset=False)  # an offset text ("+1.2") would sit on the title
         axis.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     figure.tight_layout()

@@ -69,7 +69,7 @@ def plot_episode_maps(maps: EpisodeMaps, grid, out_dir: str | Path, title: str) 
     figure.suptitle(f"{title}: team occupancy map (red occupied, blue free, green frontier, white unknown)")
     figure.tight_layout()
     progress = out_dir / "map_progress.png"
-    figure.savefig(progress, dpi=110)
+    figure.savefig(progress, dpi=110, bbox_inches="tight")  # the long title and the y label stay whole
     plt.close(figure)
 
     figure, axis = plt.subplots(figsize=(5.5, 5))
