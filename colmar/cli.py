@@ -586,6 +586,26 @@ def _bench_sensing(args) -> int:
     return run_sensing_benchmark(args)
 
 
+def _fit_progress(progress, task, total: int):
+    """The 3DGS fit's progress callback: the bar on a terminal, else a plain stderr line about every 5 %;
+    then the scoring phase, which takes a while on its own."""
+    printed = [-total]
+
+    def update(step: int, stats: dict) -> None:
+        if stats.get("phase") == "scoring":
+            progress.update(task, description="scoring on the held-out test views", completed=total)
+            if progress.disable:
+                print("3DGS: fitted; scoring on the held-out test views", file=sys.stderr)
+            return
+        done = step + 1  # steps count from 0
+        progress.update(task, completed=done)
+        if progress.disable and (done >= total or done - printed[0] >= max(1, total // 20)):
+            printed[0] = done
+            print(f"fitting 3DGS: step {done}/{total}, {stats.get('gaussians', '?')} Gaussians", file=sys.stderr)
+
+    return update
+
+
 def _reconstruct(args) -> int:
     from colmar.progress import progress_bar
     from colmar.splat.reconstruct import reconstruct_episode
@@ -594,7 +614,7 @@ def _reconstruct(args) -> int:
     with progress_bar() as progress:
         task = progress.add_task("fitting 3DGS", total=args.iterations)
         result = reconstruct_episode(args.episode, args.out, args.backend, args.iterations,
-                                     lambda step, stats: progress.update(task, completed=step),
+                                     _fit_progress(progress, task, args.iterations),
                                      max_seconds=args.max_seconds, overrides=args.overrides,
                                      score_tsdf_mesh=args.score_tsdf_mesh)
     if args.json:

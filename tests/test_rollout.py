@@ -66,13 +66,16 @@ def test_an_interrupted_save_leaves_no_episode_and_no_truncated_file(tmp_path, m
     assert "episode.json" in capsys.readouterr().err
 
 
-def test_a_fit_interrupted_while_scored_keeps_the_fit_and_nothing_that_reads_as_one(tmp_path, monkeypatch):
+def test_a_fit_interrupted_while_scored_keeps_the_fit_and_nothing_that_reads_as_one(tmp_path, monkeypatch,
+                                                                                   capsys):
     from colmar.splat import fit
 
     episode, out = tmp_path / "episode", tmp_path / "fit"
     assert main(["rollout", "--scene", "procedural:3:rooms=1", "--budget", "2", "--save-episode", str(episode),
                  "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
     assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "2"]) == 0
+    err = capsys.readouterr().err  # off a terminal: plain progress lines, then the scoring phase
+    assert "fitting 3DGS: step 2/2" in err and "scoring on the held-out test views" in err
     earlier = (out / "gaussians.ply").read_bytes()
     monkeypatch.setattr(fit, "evaluate_views", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
     assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "3", "--overwrite"]) == 130

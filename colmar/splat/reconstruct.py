@@ -225,6 +225,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
         params, stats = fit_gaussians(views, points if len(points) else None, colors if len(points) else None,
                                       config, backend=backend, progress=progress)
         save_ply(params, staging / "gaussians.ply")
+        if progress is not None:
+            progress(stats["iterations"], {"phase": "scoring"})
         metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
         test_rgb = np.stack([view[0] for view in test])
         classes = pixel_classes(np.stack([view[1] for view in test]), masks)
