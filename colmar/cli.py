@@ -541,7 +541,7 @@ def _export_policy(args) -> int:
 def _rollout(args) -> int:
     from colmar.config import load_config, reject_flag_overrides
     from colmar.env import EnvConfig
-    from colmar.progress import progress_bar
+    from colmar.progress import plain_line_due, progress_bar
     from colmar.rollout import run_episode
     from colmar.scenes.spec import parse_one_scene
 
@@ -552,8 +552,16 @@ def _rollout(args) -> int:
     config = load_config(EnvConfig, None, overrides)
     source = parse_one_scene(args.scene, "rollout", args.up_axis, args.scale)
     with progress_bar() as progress:
-        task = progress.add_task(f"{args.method} on {source.name}", total=config.budget)
-        row = run_episode(args.method, [source], config, args.seed, lambda: progress.advance(task),
+        label = f"{args.method} on {source.name}"
+        task = progress.add_task(label, total=config.budget)
+
+        def step_done() -> None:
+            progress.advance(task)
+            done = int(progress.tasks[0].completed)
+            if plain_line_due(progress, True, done, config.budget):  # off a terminal: a line about every 5 %
+                print(f"{label}: step {done}/{config.budget}", file=sys.stderr)
+
+        row = run_episode(args.method, [source], config, args.seed, step_done,
                           save_episode=args.save_episode, figures=args.figures)
     if not args.json:
         width = max(map(len, row))

@@ -75,6 +75,7 @@ def test_a_fit_interrupted_while_scored_keeps_the_fit_and_nothing_that_reads_as_
                  "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
     assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "2"]) == 0
     err = capsys.readouterr().err  # off a terminal: plain progress lines, then the scoring phase
+    assert "random on procedural:3:rooms=1: step 2/2" in err  # the rollout's, likewise
     assert "fitting 3DGS: step 2/2" in err and "scoring on the held-out test views" in err
     earlier = (out / "gaussians.ply").read_bytes()
     monkeypatch.setattr(fit, "evaluate_views", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
