@@ -142,8 +142,17 @@ def submit(args) -> int:
     print(f"{answer['id']}: {'queued' if answer['new'] else 'already submitted (same id and spec)'}")
     if not args.wait:
         return 0
+    last_state = [None]
+
+    def report(entries: list[dict]) -> None:  # one stderr line per state change (a job runs for minutes)
+        entry = entries[0]
+        if entry["state"] != last_state[0]:
+            last_state[0] = entry["state"]
+            print(f"job {entry['id']}: {entry['state']} (attempt {entry['attempts']}) at "
+                  f"{time.strftime('%H:%M:%S')}", file=sys.stderr)
+
     try:
-        final = wait_for([answer["id"]], timeout_s=args.timeout)[0]  # the finished job, result included
+        final = wait_for([answer["id"]], timeout_s=args.timeout, on_poll=report)[0]  # result included
     except KeyboardInterrupt:
         print(f"colmar: stopped waiting; job {answer['id']} keeps running in the service: follow it with "
               f"`colmar service status {answer['id']}`, see its result with `colmar service show {answer['id']}`",

@@ -202,6 +202,8 @@ def test_cli_drives_a_service_that_outlives_each_command(tmp_path):
                                   address=address)
         assert rc == 0, err
         assert out.startswith("cli-job: queued") and "job cli-job: done" in out and "| random |" in out
+        assert re.search(r"^job cli-job: (queued|running) \(attempt \d\)", err, re.M), err  # progress while waiting
+        assert re.search(r"^job cli-job: done \(attempt 1\)", err, re.M), err
         rc, out, _ = colmar_cli("status", address=address)
         assert rc == 0 and re.search(r"^cli-job\s+done\s+1\s+random", out, re.M), out
         rc, _, err = colmar_cli("show", "no-such-job", address=address)
