@@ -29,6 +29,6 @@ train:
   checkpoint_every: 20
   keep_checkpoints: 2
   mode: sync
-  init_from: colmar/policy/pretrained/colmar.pt
+  init_from: docs/runs/colmar/policy.pt  # stage 1 (configs/colmar.yaml) as it shipped before this run
 tracking:
   wandb_mode: offline
