@@ -1,4 +1,4 @@
-# The shipped policy's recipe (`--method colmar`): N = 2, T = 100 (the evaluation setting), the
+# Stage 1 of the shipped policy's recipe (`--method colmar`; stage 2 is configs/colmar-finetune.yaml): N = 2, T = 100 (the evaluation setting), the
 # procedural training split, 64x64 depth, on 2 CPU cores. Pure PPO (no teacher) on a policy that also
 # sees the coordinated frontier planner's suggested primitive (policy.hint; the planner reads the team
 # map, never ground truth) and starts near it (policy.hint_init 3: it follows the planner 69 % of the
