@@ -17,16 +17,6 @@ def _isolated_cache(tmp_path_factory):
     os.environ["COLMAR_CACHE_DIR"] = str(tmp_path_factory.mktemp("colmar-cache"))
 
 
-@pytest.fixture(autouse=True)
-def _environment_restored():
-    # A test that runs a command in-process must not leave its environment to the next test: a leaked
-    # RAY_AUTH_MODE once made every later local Ray refuse its own driver.
-    saved = dict(os.environ)
-    yield
-    os.environ.clear()
-    os.environ.update(saved)
-
-
 def one_line_error(capsys) -> str:
     """What a command printed to stderr, asserted to be one line."""
     err = capsys.readouterr().err.strip()

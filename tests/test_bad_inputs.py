@@ -114,7 +114,8 @@ def test_a_named_address_where_no_ray_answers_is_one_line_within_seconds(capsys)
 
 def test_a_service_command_leaves_a_later_local_ray_working(capsys):
     # Once Ray is imported, its auth mode is fixed; setting RAY_AUTH_MODE then only reached the GCS of the
-    # next local cluster, which refused its own driver (every later Ray test of a CI run failed).
+    # next local cluster, which refused its own driver (every later Ray test of a CI run failed). Ray's own
+    # ray.init sets RAY_AUTH_MODE consistently for itself and its children: tests leave that one alone.
     import os
 
     import ray
