@@ -46,8 +46,10 @@ def test_rollout_json_row_and_saved_episode(tmp_path, capsys):
         assert len(cloud["points"]) > 100
     curve = meta["coverage_curve"]  # coverage after each step, for the viewer's step slider
     assert len(curve) == 6 and curve == sorted(curve) and curve[-1] == pytest.approx(row["coverage"], abs=1e-3)
-    assert sorted(path.name for path in out.iterdir()) == ["episode.json", "test_views.npz", "tsdf_mesh.ply",
-                                                           "tsdf_points.npz", "views.npz"]
+    assert sorted(path.name for path in out.iterdir()) == ["episode.json", "floor_maps.npz", "test_views.npz",
+                                                           "tsdf_mesh.ply", "tsdf_points.npz", "views.npz"]
+    with np.load(out / "floor_maps.npz") as floor:  # the team's map after each step, for the viewer's floor
+        assert floor["codes"].shape[0] == 7 and float(floor["floor_height"]) == pytest.approx(0.0, abs=0.05)
 
 
 def test_an_interrupted_save_leaves_no_episode_and_no_truncated_file(tmp_path, monkeypatch, capsys):
