@@ -146,7 +146,8 @@ def test_a_checkpoint_names_every_input_setting_the_evaluation_must_match(tmp_pa
     from colmar.train.trainer import Trainer
 
     ci = Path(__file__).resolve().parents[1] / "configs" / "ci.yaml"
-    trainer = Trainer(load_config(ExperimentConfig, ci, ["tracking.wandb_mode=disabled", "env.stay_action=true"]),
+    trainer = Trainer(load_config(ExperimentConfig, ci, ["tracking.wandb_mode=disabled", "env.stay_action=true",
+                                                         "env.action_mask=true", "policy.action_masking=true"]),
                       tmp_path / "run")
     policy = CheckpointPolicy(str(trainer._save_checkpoint()), "ours")
     with pytest.raises(ColmarError) as error:
@@ -154,7 +155,7 @@ def test_a_checkpoint_names_every_input_setting_the_evaluation_must_match(tmp_pa
     message = str(error.value)
     assert message.startswith(f"checkpoint {policy.path} was trained with other inputs")
     overrides = re.search(r"; add (.*) \(now", message).group(1).split()
-    assert {"stay_action=true", "sensor.width=32", "observation.map_size=32"} <= set(overrides)
+    assert {"stay_action=true", "sensor.width=32", "observation.map_size=32", "action_mask=true"} <= set(overrides)
     policy.check_env_config(load_config(EnvConfig, None, overrides))  # the suggested overrides are all it takes
 
 

@@ -54,11 +54,14 @@ class CheckpointPolicy:
 
     def check_env_config(self, used) -> None:
         """A ColmarError listing, as overrides, every setting the policy's inputs depend on that
-        differs from its training (observation, the stay action, the depth image size)."""
+        differs from its training (observation, the stay action, the depth image size, the action mask
+        of a masking policy)."""
         trained = self.config.env
         settings = {f"observation.{key}": (value, getattr(used.observation, key))
                     for key, value in to_dict(trained.observation).items()}
         settings["stay_action"] = (trained.stay_action, used.stay_action)
+        if self.config.policy.action_masking:
+            settings["action_mask"] = (True, used.action_mask)
         settings.update({f"sensor.{key}": (getattr(trained.sensor, key), getattr(used.sensor, key))
                          for key in ("width", "height")})
         differ = {key: pair for key, pair in settings.items() if pair[0] != pair[1]}
