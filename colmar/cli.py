@@ -291,8 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "max_gaussians, depth_weight, eps2d, lr_means, densify, seed, ...); metrics.json records them all.")
     reconstruct.add_argument("episode", help="folder written by `colmar rollout --save-episode`")
     reconstruct.add_argument("--out", required=True,
-                             help="output folder (gaussians.ply, test_views.png, test_errors.png, metrics.json, "
-                                  "psnr_by_distance.png)")
+                             help="output folder (gaussians.ply, test_views.png, test_errors.png, "
+                                  "test_renders.npz, metrics.json, psnr_by_distance.png)")
     reconstruct.add_argument("--backend", default="auto", choices=("auto", "cpu", "gsplat"),
                              help="auto: gsplat where there is a GPU and its kernels build, else the CPU rasterizer "
                                   "(saying why); gsplat: fail unless it can run")
@@ -631,7 +631,8 @@ def _reconstruct(args) -> int:
         for key, value in result.items():
             print(f"{key:>16}  {value}")
         print(f"results in {args.out}: gaussians.ply (standard 3DGS layout), test_views.png (ground truth | "
-              f"render), test_errors.png (error: red to yellow; blue: surfaces no episode view saw), metrics.json "
+              f"render), test_errors.png (error: red to yellow; blue: surfaces no episode view saw), "
+              f"test_renders.npz (their tiles, for `colmar view`), metrics.json "
               f"(with psnr_per_test_view, nearest_view_m_per_test_view and error_shares), psnr_by_distance.png "
               f"(each test view's PSNR against its distance to the closest episode camera)")
     return 0

@@ -157,11 +157,15 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
     from colmar.splat.export import load_ply
 
     assert len(load_ply(out / "gaussians.ply")["means"]) == result["gaussians"]
-    assert (out / "test_views.png").is_file()
     from PIL import Image
 
-    errors = np.asarray(Image.open(out / "test_errors.png"))  # 32 error maps, 8 a row; blue marks unseen surfaces
-    assert errors.shape == (4 * 96, 8 * 128, 3)
+    with np.load(out / "test_renders.npz") as renders:  # the tiles `colmar view` shows; blue marks unseen surfaces
+        errors, comparison = renders["errors"], renders["comparison"]
+    assert errors.shape == (32, 96, 128, 3) and comparison.shape == (32, 96, 256, 3)
+    # The figures: the tiles at their own size (8 error maps or 4 pairs a row), under column titles and,
+    # for the errors, over a colour scale.
+    assert Image.open(out / "test_errors.png").size[0] == 8 * 128 and Image.open(out / "test_errors.png").size[1] > 4 * 96 + 40
+    assert Image.open(out / "test_views.png").size[0] == 4 * 256 and Image.open(out / "test_views.png").size[1] > 8 * 96
     metrics = json.loads((out / "metrics.json").read_text())
     per_view = metrics["psnr_per_test_view"]
     fit = metrics["fit_config"]  # every setting of the fit, the overrides among them

@@ -76,6 +76,11 @@ def test_a_fit_shows_its_splats_and_its_test_cameras_coloured_by_psnr(server, ep
         test_count = len(arrays["extrinsics"])
     psnr = list(np.linspace(12.0, 30.0, test_count).round(2))
     (tmp_path / "metrics.json").write_text(json.dumps({"psnr": 20.0, "gaussians": count, "psnr_per_test_view": psnr}))
+    camera = json.loads((episode_dir / "episode.json").read_text())["camera"]
+    height, width = camera["height"], camera["width"]
+    errors = rng.integers(0, 256, (test_count, height, width, 3), dtype=np.uint8)
+    comparison = rng.integers(0, 256, (test_count, height, 2 * width, 3), dtype=np.uint8)
+    np.savez_compressed(tmp_path / "test_renders.npz", comparison=comparison, errors=errors)  # as reconstruct writes it
     page = build_page(server, ViewTarget("reconstruction", tmp_path), episode_dir)
     fit = page.fits["reconstruction"]
     assert server.scene.get_handle_by_name("/gaussians") is not None
@@ -84,6 +89,7 @@ def test_a_fit_shows_its_splats_and_its_test_cameras_coloured_by_psnr(server, ep
     assert worst[0] > worst[1] and best[1] > best[0]  # red the worst view, green the best
     fit.select_view(5)
     assert f"PSNR {psnr[5]} dB" in fit.view_caption.content
+    assert np.array_equal(fit.error.image, errors[5]) and np.array_equal(fit.comparison.image, comparison[5])
 
 
 def test_a_job_switches_between_its_methods_episodes(server, episode_dir, tmp_path):

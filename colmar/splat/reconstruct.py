@@ -25,7 +25,7 @@ from colmar.errors import ColmarError, ConfigError
 from colmar.geometry import PinholeCamera, camera_center
 from colmar.staging import staged_result
 
-COMPARISON_COLUMNS = 4  # (ground truth | render) pairs a row; test_errors.png has twice as many tiles
+COMPARISON_COLUMNS = 4  # test views a row of test_views.png; test_errors.png has twice as many
 EPISODE_META_KEYS = ("camera", "scene", "env_config", "metrics")
 
 
@@ -103,33 +103,39 @@ def _load_arrays(path: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
                           f"it needs the arrays {', '.join(keys)}") from error
 
 
-def _save_grid(path: Path, tiles: list[np.ndarray], columns: int) -> None:
-    """Equal-sized uint8 tiles in rows of `columns`, black where the last row is short."""
-    from PIL import Image
-
-    columns = min(columns, len(tiles))
-    tiles = tiles + [np.zeros_like(tiles[0])] * (-len(tiles) % columns)
-    rows = [np.concatenate(tiles[start:start + columns], axis=1) for start in range(0, len(tiles), columns)]
-    Image.fromarray(np.concatenate(rows, axis=0)).save(path)
+def _comparison_tiles(renders: list[np.ndarray], views: list) -> np.ndarray:
+    """(V, H, (1 + R) * W, 3) uint8: ground truth | each of `renders` ((V, H, W, 3) floats in [0, 1])."""
+    return np.stack([np.concatenate([np.asarray(view[0]), *(np.rint(render[index] * 255).astype(np.uint8)
+                                                            for render in renders)], axis=1)
+                     for index, view in enumerate(views)])
 
 
-def _comparison_tiles(renders: list[np.ndarray], views: list) -> list[np.ndarray]:
-    """(ground truth | each of `renders`, (V, H, W, 3) floats in [0, 1]) of each test view."""
-    return [np.concatenate([np.asarray(view[0]), *(np.rint(render[index] * 255).astype(np.uint8)
-                                                   for render in renders)], axis=1)
-            for index, view in enumerate(views)]
+def _error_tiles(rendered: np.ndarray, views: list, unseen_surface: np.ndarray) -> np.ndarray:
+    """(V, H, W, 3) uint8: each test view's mean absolute colour error on `error_colours`' scale, blue
+    where the pixel shows a surface no episode view saw (the error no fit could avoid)."""
+    from colmar.splat.figures import error_colours
+
+    truth = np.stack([np.asarray(view[0], np.float32) / 255.0 for view in views])
+    tiles = error_colours(np.abs(rendered - truth).mean(axis=-1))
+    tiles[unseen_surface] = (0.0, 0.0, 1.0)
+    return np.rint(tiles * 255).astype(np.uint8)
 
 
-def _error_tiles(rendered: np.ndarray, views: list, unseen_surface: np.ndarray) -> list[np.ndarray]:
-    """Each test view's absolute colour error (black 0, red, then yellow at >= 0.5), blue where the
-    pixel shows a surface no episode view saw (the error no fit could avoid)."""
-    tiles = []
-    for image, view, unseen in zip(rendered, views, unseen_surface):
-        error = np.clip(np.abs(image - np.asarray(view[0], np.float32) / 255.0).mean(axis=-1) * 2.0, 0.0, 1.0)
-        tile = np.stack([np.clip(2 * error, 0, 1), np.clip(2 * error - 1, 0, 1), np.zeros_like(error)], axis=-1)
-        tile[unseen, 2] = 1.0
-        tiles.append(np.rint(tile * 255).astype(np.uint8))
-    return tiles
+def _save_test_figures(folder: Path, comparison: np.ndarray, errors: np.ndarray, psnr: list[float],
+                       tsdf_comparison: np.ndarray | None) -> None:
+    """test_renders.npz (the tiles, what `colmar view` shows) and the figures drawn from them."""
+    from colmar.splat.figures import plot_view_grid
+
+    arrays = {"comparison": comparison, "errors": errors}
+    if tsdf_comparison is not None:
+        arrays["tsdf_comparison"] = tsdf_comparison
+    np.savez_compressed(folder / "test_renders.npz", **arrays)
+    labels = [f"{index + 1}: 3DGS {value:.1f} dB" for index, value in enumerate(psnr)]
+    plot_view_grid(comparison, ("ground truth", "3DGS"), labels, folder / "test_views.png", COMPARISON_COLUMNS)
+    plot_view_grid(errors, ("error",), labels, folder / "test_errors.png", 2 * COMPARISON_COLUMNS, error_scale=True)
+    if tsdf_comparison is not None:
+        plot_view_grid(tsdf_comparison, ("ground truth", "TSDF mesh", "3DGS"), labels,
+                       folder / "test_views_tsdf_mesh.png", 3)
 
 
 def fit_config(iterations: int = 3000, max_seconds: float | None = None, overrides=()):
@@ -233,13 +239,12 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
         shares = error_shares(rendered, test_rgb, classes)
         train_psnr = episode_view_psnr(params, views, len(test), backend, config.eps2d)
         nearest = nearest_episode_camera_m(test, views)
-        _save_grid(staging / "test_views.png", _comparison_tiles([rendered], test), COMPARISON_COLUMNS)
-        if mesh_metrics is not None:
-            _save_grid(staging / "test_views_tsdf_mesh.png", _comparison_tiles([mesh_rgb, rendered], test), 3)
-        else:  # an earlier fit's in this folder (--overwrite) would show another fit
+        per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
+        _save_test_figures(staging, _comparison_tiles([rendered], test),
+                           _error_tiles(rendered, test, classes["unseen_surface"]), per_view,
+                           _comparison_tiles([mesh_rgb, rendered], test) if mesh_metrics is not None else None)
+        if mesh_metrics is None:  # an earlier fit's in this folder (--overwrite) would show another fit
             (out / "test_views_tsdf_mesh.png").unlink(missing_ok=True)
-        _save_grid(staging / "test_errors.png", _error_tiles(rendered, test, classes["unseen_surface"]),
-                   2 * COMPARISON_COLUMNS)
         result = {**{key: round(float(value), 4) for key, value in metrics.items()},
                   "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
                   "train_psnr": round(train_psnr, 4), "nearest_view_m": round(float(nearest.mean()), 3),
@@ -248,7 +253,6 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
                   "scene": meta["metrics"].get("scene"), "seconds": round(time.perf_counter() - started, 1)}
         if mesh_metrics is not None:
             result["tsdf_mesh_psnr"] = mesh_metrics["psnr"]
-        per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
         stored = {**result, "psnr_per_test_view": per_view,
                   "nearest_view_m_per_test_view": [round(float(value), 3) for value in nearest], "error_shares": shares,
                   "fit": _plain(stats), "fit_config": stats["config"],

@@ -65,8 +65,8 @@ class TestViews:
 
     camera: PinholeCamera
     extrinsics: np.ndarray  # (T, 4, 4) world->camera
-    comparison: np.ndarray | None  # (T, H, 2W, 3) uint8: ground truth | render, from test_views.png
-    errors: np.ndarray | None  # (T, H, W, 3) uint8 error maps, from test_errors.png
+    comparison: np.ndarray | None  # (T, H, 2W, 3) uint8: ground truth | render (test_renders.npz)
+    errors: np.ndarray | None  # (T, H, W, 3) uint8 error maps (test_renders.npz)
 
 
 @dataclass
@@ -143,10 +143,8 @@ def load_reconstruction(folder: Path, episode_folder: Path | None = None) -> Rec
 
 
 def load_test_views(fit_folder: Path, episode_folder: Path) -> TestViews:
-    """The episode's held-out test cameras, with the fit's comparison and error tiles cut from its
-    test_views.png (rows of 4 ground truth | render pairs) and test_errors.png (rows of 8 maps)."""
-    from colmar.splat.reconstruct import COMPARISON_COLUMNS
-
+    """The episode's held-out test cameras, with the fit's ground truth | render and error tiles of each
+    (the fit's test_renders.npz; None for a fit written before it existed, or for another camera)."""
     path = episode_folder / "test_views.npz"
     if not path.is_file():
         raise ColmarError(f"{path}: no such file; the test cameras are saved with the episode by `colmar rollout "
@@ -155,26 +153,13 @@ def load_test_views(fit_folder: Path, episode_folder: Path) -> TestViews:
     camera = PinholeCamera(**meta["camera"])
     with np.load(path) as arrays:
         extrinsics = arrays["extrinsics"]
-    comparison = _tiles(fit_folder / "test_views.png", len(extrinsics), camera.height, 2 * camera.width,
-                        COMPARISON_COLUMNS)
-    errors = _tiles(fit_folder / "test_errors.png", len(extrinsics), camera.height, camera.width,
-                    2 * COMPARISON_COLUMNS)
+    comparison = errors = None
+    renders = fit_folder / "test_renders.npz"
+    if renders.is_file():
+        with np.load(renders) as arrays:
+            if arrays["errors"].shape == (len(extrinsics), camera.height, camera.width, 3):
+                comparison, errors = arrays["comparison"], arrays["errors"]
     return TestViews(camera, extrinsics, comparison, errors)
-
-
-def _tiles(path: Path, count: int, height: int, width: int, columns: int) -> np.ndarray | None:
-    """(count, height, width, 3) tiles of a grid image in reading order; None where the image is
-    missing or not that grid (e.g. written for another camera)."""
-    from PIL import Image
-
-    if not path.is_file():
-        return None
-    grid = np.asarray(Image.open(path).convert("RGB"))
-    rows = -(-count // columns)
-    if grid.shape[:2] != (rows * height, min(columns, count) * width):
-        return None
-    return np.stack([grid[(index // columns) * height:(index // columns + 1) * height,
-                          (index % columns) * width:(index % columns + 1) * width] for index in range(count)])
 
 
 def load_job(folder: Path) -> Job:
