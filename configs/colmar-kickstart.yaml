@@ -1,4 +1,7 @@
-# Stage 3 of the shipped policy: stage 2 (configs/colmar-finetune.yaml, pure PPO with the frontier planner's
+# A tried and stopped stage 3 (session 11; docs/results.md, docs/runs/colmar-kickstart-stopped/): after 23
+# updates the policy gave the oracle's action only 0.16-0.20 probability, its entropy rose from 0.7 to 1.6
+# and its training episodes' reward fell from 61 to 46, so the run was stopped. Kept to re-run and vary.
+# What it does: stage 2 (configs/colmar-finetune.yaml, pure PPO with the frontier planner's
 # hint) continued with kickstarting (Schmitt et al. 2018) by the GT-aware oracle: the rollout workers run
 # the oracle read-only on the same env state and the learner adds weight * CE(pi(.|o), a_oracle) to the
 # PPO loss. The policy still acts from its own observations; only the training loss reads ground truth.
