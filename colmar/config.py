@@ -4,7 +4,7 @@ A config is a tree of frozen dataclasses. Every field carries its documentation
 and bounds in `field(metadata=...)` via `option(...)`. Loading rejects unknown
 keys (suggesting the close match), wrong types and out-of-range values, always
 naming the key path and the file or the override that set it. Overrides use
-dotted paths: `train.lr=3e-4`.
+dotted paths: `ppo.lr=3e-4`.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Policies behind one interface: baselines and (later) learned checkpoints.
+"""Policies behind one interface: the baselines, the shipped policy and training checkpoints.
 
 A policy maps the environment's current state to one primitive per live agent.
 Methods are named the same way everywhere: `random`, `greedy` (map information gain),

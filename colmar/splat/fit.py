@@ -116,7 +116,8 @@ class SplatFitConfig:
 
 # ---------------------------------------------------------------------------- rendering
 
-def _rasterization():
+def _rasterization_function():
+    """colmar.splat.rasterizer.rasterization (gsplat's entry point, or the CPU one), imported on first use."""
     from colmar.splat.rasterizer import rasterization
     return rasterization
 
@@ -137,7 +138,7 @@ def rasterize(params, viewmats: torch.Tensor, Ks: torch.Tensor, width: int, heig
     """One differentiable render of `params` on black: (colors (C,H,W,D), alphas (C,H,W,1), info)."""
     inputs = activated(params)
     colors = inputs["colors"][:, : (sh_degree + 1) ** 2]
-    return _rasterization()(
+    return _rasterization_function()(
         inputs["means"], inputs["quats"], inputs["scales"], inputs["opacities"], colors,
         viewmats, Ks, width, height, sh_degree=sh_degree, render_mode=render_mode,
         backgrounds=None, eps2d=eps2d, backend=backend, packed=False)
@@ -196,7 +197,7 @@ def _gaussian_window(size: int = 11, sigma: float = 1.5) -> torch.Tensor:
 _WINDOW = _gaussian_window()
 
 
-def ssim_loss_map(img1: torch.Tensor, img2: torch.Tensor) -> torch.Tensor:
+def mean_ssim(img1: torch.Tensor, img2: torch.Tensor) -> torch.Tensor:
     """Differentiable SSIM of NCHW images in [0,1] (11x11 Gaussian window, sigma 1.5, valid padding), mean."""
     channels = img1.shape[1]
     size = _WINDOW.numel()
@@ -330,7 +331,7 @@ def _fit_gaussians(views, init_points, init_colors, config: SplatFitConfig, back
         rgb = colors[..., :3]
         target = gt_rgb[ids]
         l1 = (rgb - target).abs().mean()
-        ssim_value = ssim_loss_map(rgb.permute(0, 3, 1, 2), target.permute(0, 3, 1, 2))
+        ssim_value = mean_ssim(rgb.permute(0, 3, 1, 2), target.permute(0, 3, 1, 2))
         loss = (1 - config.ssim_lambda) * l1 + config.ssim_lambda * (1 - ssim_value)
         depth_l1 = torch.zeros((), device=device)
         if config.depth_weight > 0:

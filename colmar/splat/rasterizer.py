@@ -179,6 +179,11 @@ def _stable_argsort(keys: Tensor, key_range: int) -> Tensor:
 
 
 @torch.no_grad()
+def _take(values: Tensor, index: Tensor) -> Tensor:
+    """values[index] along dim 0 (index_select: faster than advanced indexing on the CPU)."""
+    return torch.index_select(values, 0, index)
+
+
 def _build_pairs(proj: dict, opac: Tensor, width: int, height: int):
     """(Gaussian, pixel) pairs whose pixel centre lies on the Gaussian's alpha >= 1/255 ellipse
     (row spans, with a 1e-3 px safety pad; the exact test is redone when compositing) and in
@@ -196,30 +201,27 @@ def _build_pairs(proj: dict, opac: Tensor, width: int, height: int):
     if gids.numel() == 0:
         return empty, empty
 
-    def take(values, index):
-        return torch.index_select(values, 0, index)
-
     m2 = proj["means2d"].detach().reshape(-1, 2).double()
     con = proj["conics"].detach().reshape(-1, 3).double()
     rad = radii.reshape(-1, 2).double()
-    mx, my = take(m2[:, 0].contiguous(), gids), take(m2[:, 1].contiguous(), gids)
-    rx, ry = take(rad[:, 0].contiguous(), gids), take(rad[:, 1].contiguous(), gids)
-    level = torch.log(torch.clamp(take(opac.detach().reshape(-1).double(), gids), min=ALPHA_MIN) / ALPHA_MIN)
+    mx, my = _take(m2[:, 0].contiguous(), gids), _take(m2[:, 1].contiguous(), gids)
+    rx, ry = _take(rad[:, 0].contiguous(), gids), _take(rad[:, 1].contiguous(), gids)
+    level = torch.log(torch.clamp(_take(opac.detach().reshape(-1).double(), gids), min=ALPHA_MIN) / ALPHA_MIN)
     pad = 1e-3
     y0 = torch.ceil(my - ry - 0.5 - pad).clamp(min=0)
     y1 = torch.floor(my + ry - 0.5 + pad).clamp(max=height - 1)
     nrows = (y1 - y0 + 1).clamp(min=0).long()
     row_g = torch.repeat_interleave(torch.arange(len(gids), device=device), nrows)
     row_start = torch.cumsum(nrows, 0) - nrows
-    row_y = take(y0, row_g) + (torch.arange(len(row_g), device=device) - take(row_start, row_g)).double()
-    row_gid = take(gids, row_g)
-    a, b, c = (take(con[:, k].contiguous(), row_gid) for k in range(3))
-    row_mx = take(mx, row_g)
-    dy = row_y + 0.5 - take(my, row_g)
-    disc = (b * b - a * c) * dy * dy + 2.0 * a * take(level, row_g)
+    row_y = _take(y0, row_g) + (torch.arange(len(row_g), device=device) - _take(row_start, row_g)).double()
+    row_gid = _take(gids, row_g)
+    a, b, c = (_take(con[:, k].contiguous(), row_gid) for k in range(3))
+    row_mx = _take(mx, row_g)
+    dy = row_y + 0.5 - _take(my, row_g)
+    disc = (b * b - a * c) * dy * dy + 2.0 * a * _take(level, row_g)
     half = torch.sqrt(disc.clamp(min=0)) / a
     centre = row_mx - b * dy / a
-    row_rx = take(rx, row_g)
+    row_rx = _take(rx, row_g)
     lo = torch.maximum(centre - half, row_mx - row_rx)
     hi = torch.minimum(centre + half, row_mx + row_rx)
     x0 = torch.ceil(lo - 0.5 - pad).clamp(min=0)
@@ -231,9 +233,9 @@ def _build_pairs(proj: dict, opac: Tensor, width: int, height: int):
         row_pix0 = row_pix0 + (row_gid // N) * (height * width)
     pair_row = torch.repeat_interleave(torch.arange(len(row_g), device=device), lengths)
     span_start = torch.cumsum(lengths, 0) - lengths
-    pix = take(row_pix0 - span_start, pair_row) + torch.arange(len(pair_row), device=device)
+    pix = _take(row_pix0 - span_start, pair_row) + torch.arange(len(pair_row), device=device)
     perm = _stable_argsort(pix, C * height * width)
-    return take(take(row_gid, pair_row), perm), take(pix, perm)
+    return _take(_take(row_gid, pair_row), perm), _take(pix, perm)
 
 
 def _pixel_centre_tables(width: int, height: int, n_cameras: int, dtype) -> tuple[Tensor, Tensor]:
@@ -252,15 +254,12 @@ class _Composite(torch.autograd.Function):
     def forward(ctx, mx, my, ca, cb, cc, opac, feats, pg, pix, width, height, n_pixels):
         dtype = mx.dtype
 
-        def take(values, index):
-            return torch.index_select(values, 0, index)
-
         x_table, y_table = _pixel_centre_tables(width, height, n_pixels // (width * height), dtype)
-        dx = take(x_table, pix) - take(mx, pg)
-        dy = take(y_table, pix) - take(my, pg)
-        sigma = 0.5 * (take(ca, pg) * dx * dx + take(cc, pg) * dy * dy) + take(cb, pg) * dx * dy
+        dx = _take(x_table, pix) - _take(mx, pg)
+        dy = _take(y_table, pix) - _take(my, pg)
+        sigma = 0.5 * (_take(ca, pg) * dx * dx + _take(cc, pg) * dy * dy) + _take(cb, pg) * dx * dy
         gauss = torch.exp(-sigma)
-        raw = take(opac, pg) * gauss
+        raw = _take(opac, pg) * gauss
         ok = (sigma >= 0) & (raw >= ALPHA_MIN)  # alpha >= 1/255 <=> raw >= 1/255 (ALPHA_MAX > 1/255)
         alpha = torch.clamp_max(raw, ALPHA_MAX) * ok
         log1m = torch.log1p(-alpha).double()
@@ -268,7 +267,7 @@ class _Composite(torch.autograd.Function):
         counts = torch.bincount(pix, minlength=n_pixels)
         crow = torch.zeros(n_pixels + 1, dtype=torch.int64)
         torch.cumsum(counts, 0, out=crow[1:])
-        trans = torch.exp((excl - take(excl, take(crow[:-1], pix))).to(dtype))
+        trans = torch.exp((excl - _take(excl, _take(crow[:-1], pix))).to(dtype))
         live = ok & (trans * (1.0 - alpha) > TRANSMITTANCE_MIN)
         weight = alpha * trans * live
         ext = torch.cat([feats, torch.ones_like(feats[:, :1])], dim=1)
@@ -285,21 +284,18 @@ class _Composite(torch.autograd.Function):
         ca, cb, cc, feats, pg, pix, dx, dy, alpha, gauss, trans, weight, grad_ok, crow = ctx.saved_tensors
         n, dtype, D = feats.shape[0], alpha.dtype, feats.shape[1]
 
-        def take(values, index):
-            return torch.index_select(values, 0, index)
-
         def scatter(values):  # per-Gaussian sums of pair values
             return torch.bincount(pg, weights=values, minlength=n).to(dtype)
 
         if g_render is None:
             g_render = torch.zeros(crow.numel() - 1, D, dtype=dtype)
-        g_cols = [take(g_render[:, d].contiguous(), pix) for d in range(D)]
-        s = take(g_acc.contiguous(), pix) if g_acc is not None else torch.zeros_like(alpha)
+        g_cols = [_take(g_render[:, d].contiguous(), pix) for d in range(D)]
+        s = _take(g_acc.contiguous(), pix) if g_acc is not None else torch.zeros_like(alpha)
         for d in range(D):
-            s = s + take(feats[:, d].contiguous(), pg) * g_cols[d]  # dL/dweight
+            s = s + _take(feats[:, d].contiguous(), pg) * g_cols[d]  # dL/dweight
         # S_k = sum over the later pairs i of the same pixel of w_i s_i
         cs = torch.cumsum((weight * s).double(), 0)
-        suffix = (take(cs, take(crow[1:] - 1, pix)) - cs).to(dtype)
+        suffix = (_take(cs, _take(crow[1:] - 1, pix)) - cs).to(dtype)
         g_alpha = (trans * s - suffix / (1.0 - alpha)) * grad_ok
         g_sigma = -alpha * g_alpha
         gdx, gdy = g_sigma * dx, g_sigma * dy
