@@ -165,6 +165,10 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--act", choices=("sample", "argmax"), default="sample",
                         help="how the policy picks its action wherever the file runs: sample its distribution "
                              "(default, as in training) or take the most likely primitive")
+    export.add_argument("--mask-actions", action="store_true",
+                        help="never pick a move whose swept path would hit the scene (the env's action mask on the "
+                             "logits, the check greedy and frontier make; no weights change): the file's episodes "
+                             "run with env.action_mask and policy.action_masking on")
     export.set_defaults(handler=_export_policy)
 
     config = commands.add_parser("config", help="every experiment-config key with its value and meaning",
@@ -257,6 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
     train_bench.add_argument("--config", default="configs/local.yaml", help="experiment config (default configs/local.yaml)")
     train_bench.add_argument("--iterations", type=int, default=30, help="iterations run; the first 2 are warm-up")
     train_bench.add_argument("--address", default=None, help="Ray address (default: local)")
+    train_bench.add_argument("--rllib", action="store_true",
+                             help="also run RLlib's PPO on the same config (colmar.integrations.rllib; needs the "
+                                  "rllib extra) and compare")
     train_bench.add_argument("--json", action="store_true")
     train_bench.add_argument("overrides", nargs="*", metavar="key.path=value")
     train_bench.set_defaults(handler=_bench_train)
@@ -533,8 +540,9 @@ def _methods(args) -> int:
 def _export_policy(args) -> int:
     from colmar.policy.pretrained import export_policy
 
-    out = export_policy(args.checkpoint, args.out, act=args.act)
-    print(f"{out}: {out.stat().st_size / 1e6:.2f} MB, acts by {args.act}")
+    out = export_policy(args.checkpoint, args.out, act=args.act, mask_actions=args.mask_actions)
+    print(f"{out}: {out.stat().st_size / 1e6:.2f} MB, acts by {args.act}"
+          + (", colliding moves masked" if args.mask_actions else ""))
     return 0
 
 

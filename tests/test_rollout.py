@@ -341,7 +341,9 @@ def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys, monkeypatch):
     from PIL import Image
 
     # ground truth | the team's TSDF mesh | 3DGS, 3 test views a row
-    assert np.asarray(Image.open(tmp_path / "out" / "test_views_tsdf_mesh.png")).shape == (11 * 96, 9 * 128, 3)
+    with np.load(tmp_path / "out" / "test_renders.npz") as renders:  # ground truth | TSDF mesh | 3DGS per view
+        assert renders["tsdf_comparison"].shape == (32, 96, 3 * 128, 3)
+    assert Image.open(tmp_path / "out" / "test_views_tsdf_mesh.png").size[0] == 9 * 128  # 3 views a row
 
     meta, views, _, _ = load_episode(episode)
     test = episode_test_views(episode, meta, views[0][3])
@@ -419,7 +421,7 @@ def test_a_missing_shipped_policy_is_one_clear_error(tmp_path, monkeypatch, caps
 def test_export_policy_keeps_weights_and_config_only(tmp_path, capsys):
     from colmar.baselines.learned import CheckpointPolicy
     from colmar.env import ReconstructionEnv
-    from colmar.train.rollouts import decode_observations
+    from colmar.train.rollouts import observation_tensors
 
     run = tmp_path / "run"
     ci = Path(__file__).resolve().parents[1] / "configs" / "ci.yaml"
@@ -441,10 +443,25 @@ def test_export_policy_keeps_weights_and_config_only(tmp_path, capsys):
     env = ReconstructionEnv("procedural:0", policy.config.env)
     observations, _ = env.reset(seed=4)
     policy.reset(env, 4)
-    batch = decode_observations({key: np.stack([observations[a][key] for a in env.agents])
+    batch = observation_tensors({key: np.stack([observations[a][key] for a in env.agents])
                                  for key in observations[env.agents[0]]})
     most_likely = policy.model(batch)[0].argmax(-1).tolist()
     assert [policy.act(env, observations)[agent] for agent in env.agents] == most_likely
+    # --mask-actions: the same weights, and the moves into the scene get no probability where the file runs
+    masked = tmp_path / "masked.pt"
+    assert main(["export-policy", str(argmax), "--out", str(masked), "--mask-actions"]) == 0
+    assert "colliding moves masked" in capsys.readouterr().out
+    policy = CheckpointPolicy(str(masked), adopt_inputs=True)
+    assert policy.config.env.action_mask and policy.config.policy.action_masking
+    for key, value in torch.load(masked, weights_only=True)["learner"]["model"].items():
+        assert torch.equal(payload["learner"]["model"][key], value)
+    env = ReconstructionEnv("procedural:0", policy.env_config_for(env.config))
+    observations, _ = env.reset(seed=4)
+    policy.reset(env, 4)
+    while env.agents:
+        actions = policy.act(env, observations)
+        assert all(observations[agent]["action_mask"][action] == 1 for agent, action in actions.items())
+        observations, *_ = env.step(actions)
 
 
 def test_colmar_methods_lists_every_method_the_commands_take(capsys):

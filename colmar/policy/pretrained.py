@@ -29,10 +29,31 @@ def pretrained_path(name: str = "colmar") -> Path:
 ACTS = ("sample", "argmax")
 
 
-def export_policy(checkpoint: str | Path, out: str | Path, act: str = "sample") -> Path:
+def export_policy(checkpoint: str | Path, out: str | Path, act: str = "sample", mask_actions: bool = False) -> Path:
     """Write the model and config of training checkpoint `checkpoint` (a file, or a run directory: its
-    latest) to `out`, atomically. `act` is how the policy file picks actions wherever it runs: `sample`
-    from its categorical distribution (as in training), or its `argmax`."""
+    latest; a policy file works too) to `out`, atomically. `act` is how the policy file picks actions
+    wherever it runs: `sample` from its categorical distribution (as in training), or its `argmax`.
+    `mask_actions` turns the env's action mask on in the file's config (`env.action_mask`,
+    `policy.action_masking`): moves known to hit the scene get no probability; the weights are the same."""
+    import json
+
+    from colmar.train.checkpoint import latest_checkpoint, load_checkpoint
+
+    source = Path(checkpoint)
+    if source.is_dir():
+        source = latest_checkpoint(source)
+    payload = load_checkpoint(source)
+    config = json.loads(payload["config"])
+    if mask_actions:
+        config["env"]["action_mask"] = config["policy"]["action_masking"] = True
+    return write_policy_file(out, json.dumps(config), payload["learner"]["model"], payload["iteration"],
+                             payload["env_steps"], act)
+
+
+def write_policy_file(out: str | Path, config_json: str, model_state: dict, iteration: int, env_steps: int,
+                      act: str = "sample") -> Path:
+    """A policy file (what `ckpt:PATH` and the shipped policy load) at `out`, written atomically: the
+    experiment config as JSON, the `ColmarPolicy` state dict, the counters it was trained to, and `act`."""
     if act not in ACTS:
         raise ColmarError(f"act {act!r}: expected one of {', '.join(ACTS)}")
     import os
@@ -40,14 +61,10 @@ def export_policy(checkpoint: str | Path, out: str | Path, act: str = "sample") 
 
     import torch
 
-    from colmar.train.checkpoint import FORMAT, latest_checkpoint, load_checkpoint
+    from colmar.train.checkpoint import FORMAT
 
-    source = Path(checkpoint)
-    if source.is_dir():
-        source = latest_checkpoint(source)
-    payload = load_checkpoint(source)
-    slim = {"format": FORMAT, "config": payload["config"], "iteration": payload["iteration"],
-            "env_steps": payload["env_steps"], "learner": {"model": payload["learner"]["model"]}, "act": act}
+    slim = {"format": FORMAT, "config": config_json, "iteration": int(iteration), "env_steps": int(env_steps),
+            "learner": {"model": model_state}, "act": act}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
