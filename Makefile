@@ -7,7 +7,7 @@ export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 export WANDB_MODE ?= offline
 export WANDB_SILENT := true
 
-.PHONY: setup demo test test-slow smoke bench gpu-bundle gpu-check clean
+.PHONY: setup demo test test-slow test-rllib smoke bench gpu-bundle gpu-check clean
 
 setup:
 	@COLMAR_VENV=$(VENV) bash deploy/bootstrap.sh
@@ -20,6 +20,12 @@ test: setup
 
 test-slow: setup
 	$(PY) -m pytest -m "slow" $(ARGS)
+
+# The RLlib adapter's tests (colmar.integrations.rllib), in a venv of its own with the rllib extra.
+RLLIB_VENV ?= .venv-rllib
+test-rllib:
+	@COLMAR_VENV=$(RLLIB_VENV) COLMAR_EXTRAS=dev,rllib bash deploy/bootstrap.sh
+	$(RLLIB_VENV)/bin/python -m pytest -m rllib $(ARGS)
 
 smoke: setup
 	$(PY) -m pytest -m smoke $(ARGS)

@@ -1,10 +1,12 @@
 """`colmar bench train`: agent-steps/s of `colmar train` end to end (collection, update, broadcast,
-logging, checkpoints) next to the single-core env-only rate measured in the same run."""
+logging, checkpoints) next to the single-core env-only rate measured in the same run, and with `--rllib`
+next to RLlib's PPO on the same config through `colmar.integrations.rllib`."""
 
 from __future__ import annotations
 
 import json
 import tempfile
+import time
 from pathlib import Path
 
 from colmar.bench.common import machine_description, report
@@ -38,6 +40,7 @@ def run_train_benchmark(args) -> int:
     import ray
     if ray.is_initialized():
         ray.shutdown()
+    rllib = rllib_rate(config, args.iterations) if args.rllib else None
     machine = machine_description()  # before the pinning below
     limit_threads(1)
     torch.set_num_threads(1)
@@ -50,5 +53,36 @@ def run_train_benchmark(args) -> int:
                              f"{args.iterations}, {config.train.workers} workers, mode {config.train.mode})"),
             ("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),
             ("train / env only", f"{train_rate / env_only:.2f} (target on 2 cores: >= 1.5)")]
+    if rllib is not None:
+        payload.update(rllib_steps_per_s=round(rllib, 2), train_over_rllib=round(train_rate / rllib, 3))
+        rows[1:1] = [("RLlib PPO", f"{rllib:8.1f} agent-steps/s end to end (same config, iterations "
+                                   f"{WARMUP_ITERATIONS + 1}-{args.iterations})"),
+                     ("colmar / RLlib", f"{train_rate / rllib:.2f}")]
     report("train benchmark", rows, payload, args.json)
     return 0
+
+
+def rllib_rate(config, iterations: int) -> float:
+    """Agent-steps/s of RLlib's PPO on `config` (`colmar.integrations.rllib.ppo_config`: the same env,
+    network, batch and epochs) over iterations WARMUP_ITERATIONS + 1 .. `iterations`, on a private local Ray."""
+    try:
+        from colmar.integrations.rllib import SHARED_POLICY, ppo_config
+    except ImportError as error:
+        raise ColmarError(f"--rllib needs RLlib ({error}): pip install 'colmar[rllib]', or run from the venv "
+                          f"`make test-rllib` builds (.venv-rllib)") from None
+    import ray
+
+    from colmar import ray_session
+
+    ray_session.connect(num_cpus=max(1, config.train.workers) * config.train.worker_cpus + 1)
+    try:
+        algo = ppo_config(config).build_algo()
+        marks = []
+        for _ in range(iterations):
+            result = algo.train()
+            marks.append((time.perf_counter(), result["env_runners"]["num_module_steps_sampled_lifetime"][SHARED_POLICY]))
+        algo.stop()
+    finally:
+        ray.shutdown()
+    (start, first_steps), (end, last_steps) = marks[WARMUP_ITERATIONS - 1], marks[-1]
+    return (last_steps - first_steps) / (end - start)

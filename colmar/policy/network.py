@@ -110,9 +110,8 @@ class ColmarPolicy(nn.Module):
                              "(colmar.baselines.hints.PlannerHints)")
         return observations["hint"]
 
-    def forward(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        """Logits (B, A) and values (B,)."""
-        h = self.features(observations)
+    def policy_logits(self, h: torch.Tensor, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Logits (B, A) from fused features h (B, hidden): the actor, the hint's prior, the action mask."""
         logits = self.actor(h)
         if self.hint_prior is not None:
             logits = logits + self.hint_prior(self._hint(observations))
@@ -120,7 +119,16 @@ class ColmarPolicy(nn.Module):
             if "action_mask" not in observations:
                 raise ValueError("policy.action_masking needs the env's action_mask observation (env.action_mask: true)")
             logits = logits.masked_fill(observations["action_mask"] < 0.5, -1e9)
-        return logits, self.critic(h).squeeze(-1)
+        return logits
+
+    def value(self, h: torch.Tensor) -> torch.Tensor:
+        """Values (B,) from fused features h (B, hidden)."""
+        return self.critic(h).squeeze(-1)
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Logits (B, A) and values (B,)."""
+        h = self.features(observations)
+        return self.policy_logits(h, observations), self.value(h)
 
     def evaluate(self, observations, actions: torch.Tensor):
         """Log-probabilities of `actions`, entropies and values: what the PPO loss needs."""
