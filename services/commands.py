@@ -38,10 +38,20 @@ def _check_reachable(address: str) -> None:
                           f"{CONNECT_TIMEOUT_S:.0f} s); {NO_CLUSTER_HINT}") from None
 
 
+def started_cluster_address() -> str | None:
+    """The address of the cluster the last `ray start` on this machine made, or None (`ray stop` removes
+    Ray's record of it). Ray has no public API for this record; its "auto" address also falls back to
+    any Ray process it finds, e.g. a trainer's private one, which the service must never live in."""
+    from ray._common.utils import get_ray_address_file
+
+    record = Path(get_ray_address_file(None))
+    return (record.read_text().strip() or None) if record.is_file() else None
+
+
 def connect_cluster(address: str | None) -> None:
-    address = address or os.environ.get("RAY_ADDRESS") or "auto"
-    if address != "auto":
-        _check_reachable(address)
+    """Join the cluster the user named (--address, RAY_ADDRESS) or, failing that, the one `ray start` made
+    here; never an unrelated Ray. Says on stderr which cluster it joined when it found it itself."""
+    address = address or os.environ.get("RAY_ADDRESS")
     if "ray" not in sys.modules:
         # Ray 2.60 clusters use token auth; a client reads ~/.ray/auth_token only in this mode, which Ray reads
         # at import. Set once Ray is imported, it would reach only the processes this one starts, and a local
@@ -53,6 +63,13 @@ def connect_cluster(address: str | None) -> None:
 
     if ray.is_initialized():
         return
+    if not address or address == "auto":
+        address = started_cluster_address()
+        if address is None:
+            raise ColmarError(f"no --address, no RAY_ADDRESS and no cluster made by `ray start` on this machine; "
+                              f"{NO_CLUSTER_HINT}")
+        print(f"colmar: the Ray cluster `ray start` made at {address}", file=sys.stderr)
+    _check_reachable(address)
     try:
         ray.init(address=address, namespace=NAMESPACE, log_to_driver=False, logging_level=logging.WARNING)
     except ConnectionError as error:

@@ -1,4 +1,7 @@
 import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +18,25 @@ SHARED_SCENES = Path(__file__).resolve().parents[1].parent / "shared" / "scenes"
 def _isolated_cache(tmp_path_factory):
     # Tests never read or write the user's ~/.cache/colmar.
     os.environ["COLMAR_CACHE_DIR"] = str(tmp_path_factory.mktemp("colmar-cache"))
+
+
+@pytest.fixture
+def another_ray():
+    """A second, unrelated Ray on this machine for the test's length (someone's own driver, a trainer's
+    private Ray): code that finds Ray by looking around, not by an address it was given, must not pick it."""
+    code = ("import ray, time; ray.init(address='local', num_cpus=1, include_dashboard=False); "
+            "print('up', flush=True); time.sleep(900)")
+    other = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                             env={**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"})
+    try:
+        assert other.stdout.readline().strip() == "up"
+        yield
+    finally:
+        other.send_signal(signal.SIGINT)  # its ray.shutdown at exit stops that Ray, and only that one
+        try:
+            other.wait(60)
+        except subprocess.TimeoutExpired:
+            other.kill()
 
 
 def one_line_error(capsys) -> str:

@@ -112,6 +112,22 @@ def test_a_named_address_where_no_ray_answers_is_one_line_within_seconds(capsys)
     assert "--address 'nonsense': expected HOST:PORT" in one_line_error(capsys)
 
 
+def test_a_service_command_without_an_address_never_joins_an_unrelated_ray(another_ray, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    # RAY_TMPDIR: where Ray keeps its record of the cluster `ray start` made; none there. Ray's own "auto"
+    # address would have joined `another_ray`, e.g. a trainer's private Ray, and a service started there
+    # would end with it.
+    env = {key: value for key, value in os.environ.items() if key != "RAY_ADDRESS"}
+    done = subprocess.run([sys.executable, "-m", "colmar", "service", "status"], capture_output=True, text=True,
+                          env={**env, "RAY_TMPDIR": str(tmp_path)}, timeout=120)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no cluster made by `ray start` on this machine" in lines[0], done.stderr
+
+
 def test_a_service_command_leaves_a_later_local_ray_working(capsys):
     # Once Ray is imported, its auth mode is fixed; setting RAY_AUTH_MODE then only reached the GCS of the
     # next local cluster, which refused its own driver (every later Ray test of a CI run failed). Ray's own

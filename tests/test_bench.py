@@ -14,7 +14,7 @@ def last_json(text: str) -> dict:
     return json.loads(text.strip().splitlines()[-1])
 
 
-def test_bench_rollout_reports_the_env_only_rate_and_where_a_worker_spends_its_time(tmp_path, capsys):
+def test_bench_rollout_reports_the_env_only_rate_and_where_a_worker_spends_its_time(tmp_path, capsys, another_ray):
     figure = tmp_path / "stages.png"
     before = tmp_path / "before.json"
     before.write_text(json.dumps({"label": "earlier", "stages_ms": {"env.tsdf": 5.0, "policy": 2.0}}))
