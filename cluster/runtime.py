@@ -91,7 +91,7 @@ class RayWorkerPool:
                     ray.kill(self.workers[index], no_restart=False)
                     self._killed.add(ref)
 
-    def collect(self, steps: int, version: int) -> Collection:
+    def collect(self, steps: int) -> Collection:
         pending = {self._submit(index, steps): index for index in range(len(self.workers))}
         fragments, events, retried = [], [], set()
         while pending:

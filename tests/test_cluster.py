@@ -80,7 +80,7 @@ class KillDuringCollection(RayWorkerPool):
         super().__init__(config)
         self.method, self.calls = method, 0
 
-    def collect(self, steps, version):
+    def collect(self, steps):
         self.calls += 1
         if self.calls == 2:
             victim = self.workers[1]
@@ -89,7 +89,7 @@ class KillDuringCollection(RayWorkerPool):
             else:  # a hard exit inside the actor process, 0.5 s into the collection
                 ray.get(victim.__ray_call__.remote(
                     lambda actor: threading.Timer(0.5, os._exit, (1,)).start() or True))
-        return super().collect(steps, version)
+        return super().collect(steps)
 
 
 @pytest.mark.parametrize("method", ["ray.kill", "os._exit"])
@@ -117,7 +117,7 @@ def test_recollect_mode_fetches_the_lost_fragment_again(local_ray, tmp_path):
 class HangDuringCollection(RayWorkerPool):
     """Worker 1 stops answering, alive, in iteration 2: its collection sleeps for an hour."""
 
-    def collect(self, steps, version):
+    def collect(self, steps):
         self.calls = getattr(self, "calls", 0) + 1
         if self.calls == 2:
             def hang(actor):
@@ -125,7 +125,7 @@ class HangDuringCollection(RayWorkerPool):
                 return True
 
             ray.get(self.workers[1].__ray_call__.remote(hang))
-        return super().collect(steps, version)
+        return super().collect(steps)
 
 
 def test_a_hung_worker_is_killed_after_the_timeout_and_the_run_goes_on(local_ray, tmp_path):
@@ -212,11 +212,11 @@ class InterruptedRayPool(RayWorkerPool):
 
     calls = 0
 
-    def collect(self, steps, version):
+    def collect(self, steps):
         self.calls += 1
         if self.calls == 3:
             raise KeyboardInterrupt("simulated stop")
-        return super().collect(steps, version)
+        return super().collect(steps)
 
 
 def test_a_resumed_ray_run_continues_exactly_as_an_uninterrupted_one(local_ray, tmp_path):

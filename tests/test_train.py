@@ -131,11 +131,11 @@ class CrashingPool(LocalWorkers):
         super().__init__(config)
         self.calls, self.crash_on = 0, crash_on
 
-    def collect(self, steps, version):
+    def collect(self, steps):
         self.calls += 1
         if self.calls == self.crash_on:
             raise KeyboardInterrupt("simulated crash")
-        return super().collect(steps, version)
+        return super().collect(steps)
 
 
 def test_resume_continues_counters_and_metrics_without_gap_or_duplicate(tmp_path):
@@ -300,8 +300,8 @@ def test_every_metrics_line_says_where_collection_time_went(tmp_path):
 class PoisonedWorkers(LocalWorkers):
     """Collects normally, then from the second fragment on with a NaN reward in every fragment."""
 
-    def collect(self, steps, version):
-        collection = super().collect(steps, version)
+    def collect(self, steps):
+        collection = super().collect(steps)
         if self.collector.policy_version > 0 or getattr(self, "collected", 0):
             collection.fragments[0].rewards[3, 1] = float("nan")
         self.collected = getattr(self, "collected", 0) + 1

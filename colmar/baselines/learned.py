@@ -13,7 +13,7 @@ from colmar.config import from_dict, to_dict
 from colmar.errors import ColmarError
 from colmar.train.checkpoint import load_checkpoint
 from colmar.train.config import ExperimentConfig
-from colmar.train.rollouts import build_policy, decode_observations
+from colmar.train.rollouts import build_policy, observation_tensors
 
 
 def parse_checkpoint_method(method: str) -> tuple[str, str]:
@@ -84,5 +84,5 @@ class CheckpointPolicy:
         batch = {key: np.stack([observations[agent][key] for agent in agents]) for key in observations[agents[0]]}
         if self.hints:
             batch["hint"] = self.hints.suggest(env)
-        actions, _, _ = self.model.act(decode_observations(batch), self.generator, greedy=self.greedy)
+        actions, _, _ = self.model.act(observation_tensors(batch), self.generator, greedy=self.greedy)
         return dict(zip(agents, actions.tolist()))

@@ -99,7 +99,7 @@ def run_rollout_benchmark(args) -> int:
         for iteration in range(1, args.iterations + 1):
             pool.broadcast(learner.get_weights(), learner.updates)
             started = time.perf_counter()
-            collection = pool.collect(ppo.rollout_steps, learner.updates)
+            collection = pool.collect(ppo.rollout_steps)
             elapsed = time.perf_counter() - started
             stats = learner.update(batch_from_fragments(collection.fragments, ppo))
             if iteration > WARMUP_ITERATIONS:

@@ -48,13 +48,11 @@ def encode_spatial(spatial: np.ndarray) -> np.ndarray:
     return np.rint(spatial * 255.0).astype(np.uint8)
 
 
-def decode_observations(observations: dict[str, np.ndarray], device="cpu") -> dict[str, torch.Tensor]:
-    """Network inputs from stored observations (uint8 spatial back to float in [0, 1])."""
-    spatial = torch.as_tensor(observations["spatial"], device=device)
-    spatial = spatial.float() / 255.0 if spatial.dtype == torch.uint8 else spatial.float()
-    decoded = {key: torch.as_tensor(value, device=device).float() for key, value in observations.items()
-               if key != "spatial"}
-    return {"spatial": spatial, **decoded}
+def observation_tensors(observations: dict[str, np.ndarray], device="cpu") -> dict[str, torch.Tensor]:
+    """Network inputs from stacked observations: float32 tensors, but uint8 spatial channels, which the
+    network itself turns back into [0, 1] (`ColmarPolicy.features`, the one decode)."""
+    return {key: torch.as_tensor(value, device=device) if value.dtype == np.uint8
+            else torch.as_tensor(value, device=device).float() for key, value in observations.items()}
 
 
 @dataclass
@@ -136,7 +134,7 @@ class RolloutCollector:
 
     def _act(self, observations: dict[str, np.ndarray]):
         with stage("policy"):
-            actions, logprobs, values = self.model.act(decode_observations(observations), self.generator)
+            actions, logprobs, values = self.model.act(observation_tensors(observations), self.generator)
             return actions.numpy(), logprobs.numpy(), values.numpy()
 
     def collect(self, steps: int) -> Fragment:

@@ -53,7 +53,7 @@ class WorkerPool(Protocol):
 
     def broadcast(self, weights: dict[str, torch.Tensor], version: int) -> None: ...
 
-    def collect(self, steps: int, version: int) -> Collection:
+    def collect(self, steps: int) -> Collection:
         """Sync mode: one fragment from every worker, collected with the broadcast weights."""
 
     def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
@@ -80,7 +80,7 @@ class LocalWorkers:
     def broadcast(self, weights, version: int) -> None:
         self.collector.set_weights(weights, version)
 
-    def collect(self, steps: int, version: int) -> Collection:
+    def collect(self, steps: int) -> Collection:
         return Collection([self.collector.collect(steps)])
 
     def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
@@ -221,7 +221,7 @@ class Trainer:
         train = self.config.train
         if train.mode == "async":
             return self.pool.gather(self.ppo.rollout_steps, max(1, train.workers), version - train.max_policy_lag)
-        collection = self.pool.collect(self.ppo.rollout_steps, version)
+        collection = self.pool.collect(self.ppo.rollout_steps)
         fresh = [f for f in collection.fragments if f.policy_version == version]
         collection.stale += len(collection.fragments) - len(fresh)
         collection.fragments = fresh
