@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -125,7 +126,10 @@ def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> 
 
     started = time.perf_counter()
     job_dir = Path(job_dir)
-    job_dir.mkdir(parents=True, exist_ok=True)
+    # An attempt killed with its service left files (and perhaps a W&B run) of its own: a job's folder holds
+    # one attempt only, and result.json, written last, is what makes it a finished job.
+    shutil.rmtree(job_dir, ignore_errors=True)
+    job_dir.mkdir(parents=True)
     env_config = from_dict(EnvConfig, spec.env)
     evaluation = run_evaluation(spec.methods, spec.scenes, spec.agents, spec.budgets, spec.seeds, job_dir / "eval",
                                 workers=spec.workers, config=env_config, show_progress=False)

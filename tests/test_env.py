@@ -7,7 +7,7 @@ from scipy.spatial import cKDTree
 
 from colmar.env import EnvConfig, ReconstructionEnv
 from colmar.env.batched import BatchedEnvs
-from colmar.env.collision import resolve_moves
+from colmar.env.collision import blocked_by_scene, resolve_moves
 from colmar.env.config import ObservationConfig, SensorConfig
 from colmar.env.primitives import apply_primitives
 from colmar.mapping.occupancy import frontier_mask
@@ -167,12 +167,15 @@ def test_action_mask_marks_translations_that_would_collide():
         masks = np.stack([observations[a]["action_mask"] for a in env.agents])
         assert (masks[:, 6:] == 1).all()  # turning is never blocked
         masked_seen |= bool((masks == 0).any())
-        # an agent that takes a masked translation is blocked by the scene (teammates aside)
+        # a masked translation is blocked by the scene, or heads into a teammate that may have moved away
         actions = {a: int(rng.integers(10)) for a in env.agents}
         before = env.poses.copy()
+        scene_blocked = blocked_by_scene(env.scene, before[:, :3], apply_primitives(
+            before, np.array(list(actions.values())), config.translation_step, np.deg2rad(config.rotation_step_deg),
+            np.deg2rad(config.max_pitch_deg))[:, :3], config.agent_radius)
         observations, _, _, _, infos = env.step(actions)
         for i, agent in enumerate(actions):
-            if masks[i, actions[agent]] == 0:
+            if masks[i, actions[agent]] == 0 and scene_blocked[i]:
                 assert infos[agent]["blocked"] and np.allclose(env.poses[i], before[i])
     # walk one agent into a wall: its forward move ends up masked
     env.reset(seed=0)
@@ -181,6 +184,32 @@ def test_action_mask_marks_translations_that_would_collide():
             break
         env.step({"agent_0": 0, "agent_1": 6})
     assert env.action_masks()[0, 0] == 0
+
+
+def test_action_mask_keeps_agents_from_pushing_into_each_other():
+    config = EnvConfig(num_agents=2, budget=12, sensor=SensorConfig(width=32, height=32),
+                       observation=ObservationConfig(map_size=32), action_mask=True)
+    env = ReconstructionEnv(ONE_ROOM, config)
+    env.reset(seed=0)
+
+    def moved(poses, action):
+        return apply_primitives(poses, np.full(len(poses), action), config.translation_step,
+                                np.deg2rad(config.rotation_step_deg), np.deg2rad(config.max_pitch_deg))
+
+    # agent 1 two steps ahead of agent 0, facing the same way, in free space (turn agent 0 until it is)
+    for _ in range(8):
+        ahead = moved(moved(env.poses[:1], 0), 0)
+        paths = np.concatenate([moved(env.poses[:1], 0), moved(env.poses[:1], 1), moved(ahead, 1)])[:, :3]
+        starts = np.concatenate([env.poses[:1, :3], env.poses[:1, :3], ahead[:, :3]])
+        if not blocked_by_scene(env.scene, starts, paths, config.agent_radius).any():
+            break
+        env.poses[0] = moved(env.poses[:1], 6)[0]
+    env.poses[1] = ahead[0]
+    masks = env.action_masks()
+    # forward would end one step (< 2r) from agent 1, backward keeps away; agent 1 backing up is masked too
+    assert masks[0, 0] == 0 and masks[0, 1] == 1 and masks[1, 1] == 0
+    _, _, _, _, infos = env.step({"agent_0": 0, "agent_1": 6})  # taken anyway, it is blocked
+    assert infos["agent_0"]["blocked"]
 
 
 def _trace(env, scene_index: int, seed: int, steps: int) -> list:

@@ -108,6 +108,70 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
         (slow, "done", 2), (failing, "failed", 1), (plain, "done", 1)]
 
 
+SUBMITTER = """
+import random, sys, time
+import ray
+from colmar.ray_session import NAMESPACE
+from services import evaluation as service
+from services.jobs import make_spec
+address, process, env = sys.argv[1], int(sys.argv[2]), eval(sys.argv[3])
+ray.init(address=address, namespace=NAMESPACE, log_to_driver=False)
+rng = random.Random(process)
+for k in range(10):
+    spec = make_spec(methods="random", scenes="procedural-eval:1", agents="1", budgets="6", seeds="1", env=env)
+    print(service.submit(spec, f"load-{process}-{k}")["id"], flush=True)
+    time.sleep(rng.uniform(0.0, 0.5))
+"""
+
+
+def test_jobs_from_three_submitters_end_exactly_once_through_three_service_kills(local_cluster, tmp_path):
+    """Issue 19 A.6: 3 processes submit 10 jobs each at once while the service process is SIGKILLed 3 times
+    mid-job; every job ends done exactly once, in one row and one folder, and none is lost."""
+    import random
+    import signal
+
+    folder = tmp_path / "service"
+    service.start_service(folder, {"wandb_mode": "disabled"})
+    address = ray.get_runtime_context().gcs_address
+    env = to_dict(EnvConfig(num_agents=1, budget=6, sensor={"width": 32, "height": 24}))
+    started = time.monotonic()
+    submitters = [subprocess.Popen([sys.executable, "-c", SUBMITTER, address, str(p), repr(env)],
+                                   cwd=Path(__file__).parents[1], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   text=True) for p in range(3)]
+    rng, kills = random.Random(0), []
+    while len(kills) < 3:
+        info = service.call("info")
+        if kills and info["pid"] == kills[-1]:
+            continue  # the killed instance's restart is not answering yet
+        deadline = time.monotonic() + 120
+        while not any(e["state"] == "running" for e in service.jobs()):  # kill mid-job, at a random moment
+            assert time.monotonic() < deadline, "no job ever ran"
+            time.sleep(0.05)
+        time.sleep(rng.uniform(0.0, 0.4))
+        os.kill(info["pid"], signal.SIGKILL)
+        kills.append(info["pid"])
+    for submitter in submitters:
+        out, err = submitter.communicate(timeout=300)
+        assert submitter.returncode == 0, err
+        assert len(out.split()) == 10
+    ids = [f"load-{p}-{k}" for p in range(3) for k in range(10)]
+    finished = service.wait_for(ids, timeout_s=600)
+    seconds = time.monotonic() - started
+
+    assert [entry["state"] for entry in finished] == ["done"] * 30, [e["error"] for e in finished if e["error"]]
+    rows = service.jobs()
+    assert sorted(entry["id"] for entry in rows) == sorted(ids)  # one row per job: no duplicate, none lost
+    assert sorted(path.name for path in (folder / "jobs").iterdir()) == sorted(ids)
+    for job_id in ids:
+        job_dir = folder / "jobs" / job_id
+        assert json.loads((job_dir / "result.json").read_text())["job"] == job_id
+        assert len((job_dir / "eval" / "results.jsonl").read_text().splitlines()) == 1
+    reruns = sum(entry["attempts"] for entry in rows) - len(ids)
+    assert service.call("info")["pid"] not in kills and reruns >= 1  # interrupted jobs ran again
+    print(json.dumps({"jobs": len(ids), "submitters": 3, "kills": len(kills), "reruns": reruns, "duplicates": 0,
+                      "lost": 0, "wall_s": round(seconds, 1)}))
+
+
 def test_bad_submissions_name_the_value(tmp_path, capsys):
     with pytest.raises(ColmarError, match="unknown method 'frontir'"):
         tiny_spec(methods="frontir")

@@ -68,6 +68,20 @@ def blocked_by_scene(scene, starts: np.ndarray, ends: np.ndarray, radius: float)
     return blocked
 
 
+def near_teammates(starts: np.ndarray, ends: np.ndarray, owners: np.ndarray, positions: np.ndarray,
+                   radius: float) -> np.ndarray:
+    """(K,) True where path k (starts[k] -> ends[k], of agent owners[k]) comes within 2r of another agent's
+    current position (positions (N, 3)): the move that simultaneous resolution blocks when that teammate stays."""
+    direction = ends - starts
+    length2 = np.maximum((direction ** 2).sum(axis=1), 1e-12)
+    offsets = positions[None, :, :] - starts[:, None, :]  # (K, N, 3)
+    along = np.clip((offsets * direction[:, None, :]).sum(axis=2) / length2[:, None], 0.0, 1.0)
+    distances = np.linalg.norm(offsets - along[..., None] * direction[:, None, :], axis=2)
+    distances[np.arange(len(starts)), owners] = np.inf  # an agent's own position
+    moving = np.linalg.norm(direction, axis=1) > 1e-9
+    return moving & (distances.min(axis=1) < 2.0 * radius)
+
+
 def resolve_moves(scene, starts: np.ndarray, proposals: np.ndarray, radius: float) -> np.ndarray:
     """(N,) blocked mask for simultaneous moves from `starts` to `proposals` (positions, (N, 3))."""
     blocked = blocked_by_scene(scene, starts, proposals, radius)

@@ -60,7 +60,8 @@ class EnvConfig:
     max_pitch_deg: float = option(45.0, "pitch is clamped to +-this (degrees)", low=0.0, high=89.0)
     end_without_frontier: bool = option(True, "end the episode early when no frontier remains")
     action_mask: bool = option(False, "add an 'action_mask' observation: 0 for translations known to collide "
-                                      "with the scene or leave the flight volume (for policy.action_masking)")
+                                      "with the scene, leave the flight volume or run into a teammate where it "
+                                      "stands (for policy.action_masking)")
     scenes_in_memory: int = option(64, "scenes whose derived state (ray-casting scene, GT samples and their "
                                        "buckets, observable set, flight volume; shared by a process's envs) stays "
                                        "in memory, so a reset into one recomputes nothing; ~15 MB each", low=1)

@@ -18,7 +18,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from colmar.env import rewards
-from colmar.env.collision import blocked_by_scene, resolve_moves
+from colmar.env.collision import blocked_by_scene, near_teammates, resolve_moves
 from colmar.env.config import EnvConfig
 from colmar.env.observations import ObservationBuilder, observation_space, pose_descriptors
 from colmar.env.primitives import IS_TRANSLATION, apply_primitives, num_primitives
@@ -244,8 +244,9 @@ class ReconstructionEnv(ParallelEnv):
         return observations
 
     def action_masks(self) -> np.ndarray:
-        """(N, A) float32: 0 for each translation whose swept path would hit the scene or leave the
-        flight volume (teammates are ignored: their moves are not known in advance), else 1."""
+        """(N, A) float32: 0 for each translation whose swept path would hit the scene, leave the flight
+        volume or pass within 2r of a teammate where it stands now (its next move is not known in advance;
+        without this, two agents that face each other can push into each other forever), else 1."""
         config, count = self.config, len(self.poses)
         actions = np.arange(self._action_space.n)
         proposals = apply_primitives(np.repeat(self.poses, len(actions), axis=0), np.tile(actions, count),
@@ -253,6 +254,9 @@ class ReconstructionEnv(ParallelEnv):
                                      np.deg2rad(config.max_pitch_deg))
         starts = np.repeat(self.poses[:, :3], len(actions), axis=0)
         blocked = blocked_by_scene(self.scene, starts, proposals[:, :3], config.agent_radius)
+        if count > 1:
+            owners = np.repeat(np.arange(count), len(actions))
+            blocked |= near_teammates(starts, proposals[:, :3], owners, self.poses[:, :3], config.agent_radius)
         return (~blocked).reshape(count, len(actions)).astype(np.float32)
 
     # ---------------------------------------------------------------- metrics
