@@ -17,7 +17,8 @@ import ray
 from ray.exceptions import ActorDiedError, ActorUnavailableError, RayActorError
 
 from colmar.config import from_dict, to_dict
-from colmar.ray_session import connect
+from colmar.errors import ClusterLost
+from colmar.ray_session import answers, connect
 from colmar.train.config import ExperimentConfig
 from colmar.train.rollouts import RolloutCollector
 from colmar.train.trainer import Collection
@@ -54,13 +55,31 @@ class RayWorkerPool:
         self.workers = [RolloutWorker.options(num_cpus=config.train.worker_cpus, scheduling_strategy="SPREAD")
                         .remote(plain, index) for index in range(config.train.workers)]
         self.size = len(self.workers)
+        self._gcs_address = ray.get_runtime_context().gcs_address
+        self._node_id = ray.get_runtime_context().get_node_id()
         self._weights_ref = None
         self._in_flight: dict = {}  # async mode: object ref of each worker's running collection -> worker index
         self._submitted: dict = {}  # object ref of each running collection -> when it was submitted (monotonic)
         self._killed: set = set()  # refs of collections whose worker was killed as hung
         self._starting = set(range(self.size))  # workers whose constructor may still run (see _submit)
 
+    def _check_cluster(self) -> None:
+        """Raise ClusterLost when the cluster's head (its GCS) no longer accepts connections, or the node this
+        process is attached to is no longer alive: a worker failure is then not one worker's, and no restart
+        will come."""
+        try:
+            alive = answers(self._gcs_address) and {node["NodeID"] for node in ray.nodes() if node["Alive"]}
+        except Exception:  # noqa: BLE001 - whatever Ray raises when asked through a dying head
+            alive = False
+        if not alive:
+            raise ClusterLost(f"the Ray cluster went away (its head at {self._gcs_address} does not answer)")
+        if self._node_id not in alive:
+            raise ClusterLost(f"the Ray cluster went away (this process's node {self._node_id[:8]} is dead; "
+                              f"head {self._gcs_address})")
+
     def broadcast(self, weights, version: int) -> None:
+        # Ray ends this process outright when its node's object store is gone: look before putting.
+        self._check_cluster()
         self._weights_ref = ray.put(weights)  # one copy in the object store, read by every worker
         self._version = version
 
@@ -100,6 +119,7 @@ class RayWorkerPool:
             try:
                 fragments.append(ray.get(done))
             except WORKER_FAILURES as error:
+                self._check_cluster()
                 event = {"event": "worker_failed", "worker": index, "error": type(error).__name__,
                          "time": time.time(), "action": self.config.train.on_worker_failure}
                 events.append(event)
@@ -123,6 +143,7 @@ class RayWorkerPool:
             try:
                 fragment = ray.get(done)
             except WORKER_FAILURES as error:
+                self._check_cluster()
                 events.append({"event": "worker_failed", "worker": index, "error": type(error).__name__,
                                "time": time.time(), "action": "recollect"})
                 self._starting.add(index)
@@ -143,6 +164,7 @@ class RayWorkerPool:
                 ray.get(self.workers[index].where.remote(), timeout=timeout_s)
                 return
             except WORKER_FAILURES:
+                self._check_cluster()
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.5)
@@ -155,6 +177,7 @@ class RayWorkerPool:
             try:
                 states.append(ray.get(ref))
             except WORKER_FAILURES:
+                self._check_cluster()
                 states.append(None)
         return states
 
@@ -166,7 +189,10 @@ class RayWorkerPool:
 
     def close(self) -> None:
         for worker in self.workers:
-            ray.kill(worker, no_restart=True)
+            try:
+                ray.kill(worker, no_restart=True)
+            except Exception:  # noqa: BLE001 - a cluster that went away took its workers with it
+                pass
         self.workers = []
         self._weights_ref = None
         self._in_flight = {}

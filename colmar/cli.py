@@ -700,29 +700,38 @@ _default_showwarning = warnings.showwarning
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    parser = build_parser()
-    with warnings.catch_warnings():
-        warnings.showwarning = _print_scene_warning  # restored when the command returns
-        return _run(parser, argv)
+    return _run(build_parser(), argv)
 
 
 def _run(parser: argparse.ArgumentParser, argv: list[str]) -> int:
     try:
         _check_negative_axis_form(argv)
         args, extra = parser.parse_known_args(argv)
-        # argparse hands a key=value after the options to no positional once an earlier positional
-        # (reconstruct's EPISODE) was taken; they are the command's overrides all the same.
-        if extra and (not hasattr(args, "overrides") or any(text.startswith("-") or "=" not in text for text in extra)):
-            getattr(args, "command_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
-        if extra:
-            args.overrides = [*args.overrides, *extra]
-        return args.handler(args)
     except ColmarError as error:
         print(f"colmar: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("colmar: interrupted", file=sys.stderr)
-        return 130
+        return error.exit_code
+    # argparse hands a key=value after the options to no positional once an earlier positional
+    # (reconstruct's EPISODE) was taken; they are the command's overrides all the same.
+    if extra and (not hasattr(args, "overrides") or any(text.startswith("-") or "=" not in text for text in extra)):
+        getattr(args, "command_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    if extra:
+        args.overrides = [*args.overrides, *extra]
+    return run_handler(args.handler, args)
+
+
+def run_handler(handler, args: argparse.Namespace) -> int:
+    """A command's handler as the CLI runs it (also in the supervised trainer's process): a ColmarError
+    becomes one line and its exit code, Ctrl-C exit code 130, a scene warning one line."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _print_scene_warning
+        try:
+            return handler(args)
+        except ColmarError as error:
+            print(f"colmar: error: {error}", file=sys.stderr)
+            return error.exit_code
+        except KeyboardInterrupt:
+            print("colmar: interrupted", file=sys.stderr)
+            return 130
 
 
 if __name__ == "__main__":

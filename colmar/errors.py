@@ -2,7 +2,10 @@
 
 
 class ColmarError(Exception):
-    """Base class: the message names the file, key or value at fault."""
+    """Base class: the message names the file, key or value at fault. The CLI prints it and exits with
+    `exit_code` (2: bad input)."""
+
+    exit_code = 2
 
 
 class SceneError(ColmarError):
@@ -20,3 +23,9 @@ class ConfigError(ColmarError):
     def __init__(self, message: str, key: str = ""):
         super().__init__(message)
         self.key = key
+
+
+class ClusterLost(ColmarError):
+    """The Ray cluster a command runs on went away (its head stopped or crashed): not the user's input."""
+
+    exit_code = 3

@@ -8,6 +8,7 @@ Every session uses the `colmar` namespace, where the named evaluation service li
 from __future__ import annotations
 
 import os
+import socket
 
 NAMESPACE = "colmar"
 
@@ -30,4 +31,14 @@ def connect(address: str | None = None, num_cpus: float = 1, log_to_driver: bool
     # address="local": a new private Ray even when `ray start` made a cluster on this machine.
     ray.init(address="local", num_cpus=max(1, int(num_cpus + 0.999)), include_dashboard=False, namespace=NAMESPACE,
              log_to_driver=log_to_driver)
+    return True
+
+
+def answers(address: str, timeout_s: float = 5.0) -> bool:
+    """Whether something accepts connections at a Ray address (HOST:PORT, or ray://HOST:PORT)."""
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except (OSError, ValueError):
+        return False
     return True

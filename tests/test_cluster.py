@@ -194,6 +194,68 @@ def test_killed_trainer_resumes_to_the_same_final_iteration(tmp_path):
     assert [row["env_steps"] for row in rows] == [32 * i for i in range(1, 7)]
 
 
+def test_a_lost_ray_head_ends_training_with_one_line_and_the_resume_command(tmp_path):
+    """Issue 19 A.4: the cluster's head stops mid-run; the trainer exits 3 with one line, and resumes."""
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 2, "include_dashboard": False})
+    # The head's processes took this process's environment: its auth mode (an earlier ray.init may have set
+    # RAY_AUTH_MODE here) must be the trainer's too, or the cluster cancels the trainer's actors.
+    env = {key: value for key, value in ENV.items() if key != "RAY_AUTH_MODE"}
+    if "RAY_AUTH_MODE" in os.environ:
+        env["RAY_AUTH_MODE"] = os.environ["RAY_AUTH_MODE"]
+    run_dir = tmp_path / "run"
+    trainer = subprocess.Popen([sys.executable, "-m", "colmar", "train", "--config", str(CI), "--workers", "1",
+                                "--iterations", "1000", "--quiet", "--address", cluster.address,
+                                "--run-dir", str(run_dir), "train.checkpoint_every=1"],
+                               env=env, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        metrics = run_dir / "metrics.jsonl"
+        deadline = time.time() + 300
+        while time.time() < deadline and not (metrics.exists() and len(metrics.read_text().splitlines()) >= 2):
+            assert trainer.poll() is None, trainer.communicate()[1][-3000:]
+            time.sleep(0.2)
+    finally:
+        cluster.shutdown()  # the head and its workers stop; the trainer's process is not Ray's
+    lost_at = time.monotonic()
+    _, err = trainer.communicate(timeout=120)
+    seconds = time.monotonic() - lost_at
+    assert trainer.returncode == 3, err[-3000:]
+    ours = [line for line in err.splitlines() if line.startswith("colmar:")]  # beside Ray's own C++ log lines
+    assert len(ours) == 1 and re.fullmatch(
+        # said by the trainer, or by the process watching it when Ray ended the trainer first
+        rf"colmar: error: .*the Ray cluster .*went away.*; `colmar train --resume "
+        rf"{re.escape(str(run_dir))}` continues from ckpt_\d+\.pt", ours[0]), err[-3000:]
+    assert seconds < 60, seconds
+    done = len(read_metrics(run_dir))
+    resumed = subprocess.run([sys.executable, "-m", "colmar", "train", "--resume", str(run_dir), "--workers", "0",
+                              "--iterations", str(done + 1), "--quiet"], env=ENV, cwd=REPO, capture_output=True,
+                             text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert [row["iteration"] for row in read_metrics(run_dir)] == list(range(1, done + 2))
+    print(json.dumps({"fault": "ray head lost", "exit_s": round(seconds, 1), "line": ours[0]}))
+
+
+def test_ctrl_c_stops_a_ray_training_promptly_with_one_line(tmp_path):
+    """Issue 19: Ctrl-C (SIGINT to the terminal's process group) ends a Ray-worker run within seconds."""
+    run_dir = tmp_path / "run"
+    trainer = subprocess.Popen([sys.executable, "-m", "colmar", "train", "--config", str(CI), "--workers", "1",
+                                "--iterations", "1000", "--quiet", "--run-dir", str(run_dir)],
+                               env=ENV, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    metrics = run_dir / "metrics.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (metrics.exists() and metrics.read_text().count("\n") >= 2):
+        assert trainer.poll() is None, trainer.communicate()[1][-3000:]
+        time.sleep(0.2)
+    os.killpg(trainer.pid, signal.SIGINT)
+    interrupted_at = time.monotonic()
+    _, err = trainer.communicate(timeout=120)
+    seconds = time.monotonic() - interrupted_at
+    assert trainer.returncode == 130, err[-3000:]
+    assert [line for line in err.splitlines() if line.startswith("colmar:")] == ["colmar: interrupted"], err[-3000:]
+    assert seconds < 30, seconds
+    print(json.dumps({"fault": "ctrl-c", "exit_s": round(seconds, 1)}))
+
+
 @pytest.mark.parametrize("lag", [1, 0])
 def test_async_mode_bounds_the_policy_lag_and_counts_dropped_fragments(local_ray, tmp_path, lag):
     config = ci_config("train.mode=async", f"train.max_policy_lag={lag}", "train.iterations=4")

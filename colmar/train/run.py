@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
 from colmar.config import load_config
-from colmar.errors import ConfigError
+from colmar.errors import ClusterLost, ConfigError
 from colmar.train.config import ExperimentConfig
 from colmar.train.trainer import Trainer
 
@@ -81,6 +83,8 @@ def prepare_training_scenes(config: ExperimentConfig, show_progress: bool = True
 
 def train_from_cli(args) -> int:
     config, run_dir = resolve_config(args)
+    if config.train.workers and not getattr(args, "supervised", False):
+        return supervise_training(args, run_dir)
     prepare_training_scenes(config, show_progress=not args.quiet)
     pool = make_pool(config, args.address)
     evaluations = make_evaluations(config, run_dir, args.address)
@@ -92,3 +96,60 @@ def train_from_cli(args) -> int:
     print(f"run directory: {run_dir.resolve()} (iteration {trainer.iteration}, {trainer.env_steps:,} agent-steps)")
     finish_evaluations(evaluations, show_progress=not args.quiet)
     return 0
+
+
+# Exit codes with which the trainer's process has said itself what happened (done, bad input, the
+# cluster went away, Ctrl-C): anything else ended it from outside.
+REPORTED_EXITS = (0, 2, 3, 130)
+
+
+def supervise_training(args, run_dir: Path) -> int:
+    """With Ray workers the trainer runs in a child process that this one watches: Ray ends a driver
+    outright (exit code 1, no Python handler runs) when the node it is attached to loses its raylet or
+    object store, e.g. when the cluster's head stops; only a process outside Ray can then say so, and how
+    to go on."""
+    import multiprocessing
+    import signal
+
+    # The command's own values only: its handler and parser stay here.
+    child_args = argparse.Namespace(**{key: value for key, value in vars(args).items()
+                                       if key not in ("handler", "command_parser")}, supervised=True)
+    if not args.resume:
+        child_args.run_dir = str(run_dir)  # the default name carries the time: decide it once
+    child = multiprocessing.get_context("spawn").Process(target=_supervised_train, args=(child_args,),
+                                                         name="colmar-trainer")
+    child.start()  # before this process ignores SIGINT: the child must not inherit that
+    # Ctrl-C reaches the child from the terminal itself; a SIGTERM to this process is passed on.
+    previous = {signal.SIGINT: signal.signal(signal.SIGINT, signal.SIG_IGN),
+                signal.SIGTERM: signal.signal(signal.SIGTERM, lambda *_: child.terminate())}
+    try:
+        child.join()
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+    if child.exitcode in REPORTED_EXITS:
+        return child.exitcode
+    return _report_ended_trainer(child.exitcode, run_dir, args.address or os.environ.get("RAY_ADDRESS"))
+
+
+def _supervised_train(args) -> None:
+    from colmar.cli import run_handler
+
+    sys.exit(run_handler(train_from_cli, args))
+
+
+def _report_ended_trainer(exitcode: int, run_dir: Path, address: str | None) -> int:
+    from colmar.ray_session import answers
+    from colmar.train.checkpoint import list_checkpoints
+
+    how = f"killed by signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
+    cluster = f"; the Ray cluster at {address} does not answer: it went away" if address and not answers(address) \
+        else ""
+    metrics = run_dir / "metrics.jsonl"
+    done = len(metrics.read_text().splitlines()) if metrics.is_file() else 0
+    saved = list_checkpoints(run_dir)
+    resume = (f"`colmar train --resume {run_dir}` continues from {saved[-1].name}" if saved
+              else "no checkpoint was written yet: start the run again")
+    print(f"colmar: error: the training process ended after iteration {done} ({how}){cluster}; {resume}",
+          file=sys.stderr)
+    return ClusterLost.exit_code

@@ -30,7 +30,7 @@ import torch
 from colmar import jsonout
 from colmar.config import save_config, to_dict
 from colmar.env.reconstruction import REWARD_TERMS
-from colmar.errors import ColmarError
+from colmar.errors import ClusterLost, ColmarError
 from colmar.rl import Learner, PPOConfig, RolloutBatch
 from colmar.stages import fragment_stage_ms
 from colmar.train import checkpoint as ckpt
@@ -251,7 +251,10 @@ class Trainer:
         collect_seconds = time.perf_counter() - started
         fresh, stale = collection.fragments, collection.stale
         if not fresh:
-            raise ColmarError(f"iteration {self.iteration + 1}: no fragment collected with policy version {version}")
+            failures = [f"worker {e['worker']}: {e['error']}" for e in collection.events if e["event"] == "worker_failed"]
+            raise ColmarError(f"iteration {self.iteration + 1}: no fragment collected with policy version {version}"
+                              + (f" ({', '.join(failures)}; see the workers' logs)" if failures else
+                                 f" ({stale} stale)"))
         distill_weight = self.config.teacher.weight_at(self.iteration)
         stats = self.learner.update(batch_from_fragments(fresh, self.ppo), distill_weight)
         if self.config.teacher.method != "none":
@@ -315,6 +318,11 @@ class Trainer:
                     if self.evaluation_hook is not None and every and self.iteration % every == 0:
                         # The job evaluates this very iteration's weights, whatever checkpoint_every says.
                         self.evaluation_hook(self, saved or self._save_checkpoint())
+        except ClusterLost as error:
+            saved = ckpt.list_checkpoints(self.run_dir)
+            raise ClusterLost(f"iteration {self.iteration + 1}: {error}; "
+                              + (f"`colmar train --resume {self.run_dir}` continues from {saved[-1].name}" if saved
+                                 else "no checkpoint was written yet: start the run again")) from None
         finally:
             tracker.finish()
             self.pool.close()
