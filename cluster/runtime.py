@@ -16,9 +16,9 @@ import time
 import ray
 from ray.exceptions import ActorDiedError, ActorUnavailableError, RayActorError
 
+from cluster.session import answers, connect
 from colmar.config import from_dict, to_dict
 from colmar.errors import ClusterLost
-from colmar.ray_session import answers, connect
 from colmar.train.config import ExperimentConfig
 from colmar.train.rollouts import RolloutCollector
 from colmar.train.trainer import Collection

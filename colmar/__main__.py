@@ -1,3 +1,3 @@
-from colmar.cli import main
+from colmar.app.cli import main
 
 raise SystemExit(main())

@@ -59,7 +59,7 @@ def connect_cluster(address: str | None) -> None:
         os.environ.setdefault("RAY_AUTH_MODE", "token")
     import ray
 
-    from colmar.ray_session import NAMESPACE
+    from cluster.session import NAMESPACE
 
     if ray.is_initialized():
         return

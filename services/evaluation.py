@@ -23,8 +23,8 @@ import time
 import traceback
 from pathlib import Path
 
+from cluster.session import NAMESPACE
 from colmar.errors import ColmarError
-from colmar.ray_session import NAMESPACE
 from services.jobs import JobSpec, JobStore, check_job_id
 
 SERVICE_NAME = "evaluation-service"

@@ -174,7 +174,7 @@ def make_spec(methods, scenes: str, agents, budgets, seeds, env: dict, reconstru
 
     `reconstruct`: which methods get a 3DGS fit of their first episode: none, all, or checkpoints
     (the learned policies, `ckpt:` methods and the shipped `colmar`: what a training run wants to follow)."""
-    from colmar.eval.protocol import parse_agents, parse_budgets, parse_methods, parse_scenes, parse_seeds
+    from colmar.eval.plan import parse_agents, parse_budgets, parse_methods, parse_scenes, parse_seeds
 
     # Labels are taken before paths become absolute, so `ckpt:runs/x.pt` keeps its short name.
     methods = [absolute_method(m) for m in parse_methods(methods)]

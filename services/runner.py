@@ -34,7 +34,7 @@ def photometric_line(metrics: dict, keys=tuple(PHOTOMETRIC)) -> str:
 
 
 def reconstruct_method(spec: JobSpec, method: str, env_config, job_dir: Path) -> dict:
-    from colmar.eval.protocol import Episode, episode_config, method_file_name
+    from colmar.eval.plan import Episode, episode_config, method_file_name
     from colmar.rollout import run_episode
     from colmar.scenes.spec import parse_scene_specs
     from colmar.splat.reconstruct import reconstruct_episode
@@ -57,7 +57,7 @@ def fit_title(spec: JobSpec, test_views: int) -> str:
 def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
     """The photometric columns of the main comparison: one 3DGS fit per method, on held-out test views."""
     from colmar.baselines import method_label
-    from colmar.eval.protocol import markdown_table
+    from colmar.eval.report import markdown_table
 
     header = ["method", "PSNR (dB) ↑", "PSNR observed (dB) ↑", "SSIM ↑", "LPIPS ↓", "depth L1 (cm) ↓",
               "error on unseen surfaces (%)", "the team's TSDF mesh: PSNR (dB)",
@@ -71,7 +71,7 @@ def splat_table(spec: JobSpec, reconstructions: dict[str, dict]) -> str:
 def wandb_metrics(summary: list[dict], reconstructions: dict[str, dict]) -> dict[str, float]:
     """Flat W&B keys: `<label>/N2_T100/coverage_mean`, `<label>/3dgs/psnr`, ..."""
     from colmar.baselines import method_label
-    from colmar.eval.protocol import METRICS
+    from colmar.eval.statistics import METRICS
 
     flat = {}
     for entry in summary:
@@ -90,7 +90,7 @@ def plot_splat_comparison(spec: JobSpec, reconstructions: dict[str, dict], job_d
     splats/psnr_by_distance.png (each test view's PSNR against its distance to the episode's cameras)."""
     from colmar.baselines import method_label
     from colmar.eval.figures import plot_photometric
-    from colmar.eval.protocol import method_file_name
+    from colmar.eval.plan import method_file_name
     from colmar.splat.figures import plot_psnr_by_distance
 
     fits = {method_label(method): json.loads((job_dir / "splats" / method_file_name(method) / "metrics.json")
@@ -103,7 +103,7 @@ def plot_splat_comparison(spec: JobSpec, reconstructions: dict[str, dict], job_d
 def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Path]:
     """W&B keys of the job's figures: coverage curves, and per fitted method its map progress and test views."""
     from colmar.baselines import method_label
-    from colmar.eval.protocol import method_file_name
+    from colmar.eval.plan import method_file_name
 
     figures = {f"coverage/{path.stem}": path for path in sorted((job_dir / "eval" / "figures").glob("*.png"))}
     for method in reconstructions:
@@ -131,8 +131,11 @@ def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> 
     shutil.rmtree(job_dir, ignore_errors=True)
     job_dir.mkdir(parents=True)
     env_config = from_dict(EnvConfig, spec.env)
+    from cluster.evaluation import ray_executor
+
+    executor = ray_executor(spec.workers) if spec.workers else None  # else episode after episode, here
     evaluation = run_evaluation(spec.methods, spec.scenes, spec.agents, spec.budgets, spec.seeds, job_dir / "eval",
-                                workers=spec.workers, config=env_config, show_progress=False)
+                                executor=executor, config=env_config, show_progress=False)
     reconstructions = {method: reconstruct_method(spec, method, env_config, job_dir) for method in spec.reconstruct}
     tables = job_dir / "eval" / "tables.md"
     if reconstructions:

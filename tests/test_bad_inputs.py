@@ -1,13 +1,11 @@
 """The bad-input sweep (issue 19 B): each bad input through the CLI gives one clear line naming the
 value, exit code 2, and leaves nothing written."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import trimesh
 
-from colmar.cli import main
+from colmar.app.cli import main
 from conftest import one_line_error
 
 EVAL = ["evaluate", "--methods", "random", "--scenes", "procedural:3:rooms=1", "--seeds", "1", "--quiet"]

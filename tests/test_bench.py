@@ -3,7 +3,7 @@
 import json
 from pathlib import Path
 
-from colmar.cli import main
+from colmar.app.cli import main
 
 CI = Path(__file__).resolve().parents[1] / "configs" / "ci.yaml"
 SMALL = ["env.sensor.width=32", "env.sensor.height=32", "env.observation.map_size=32", "env.budget=16",

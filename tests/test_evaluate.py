@@ -8,11 +8,11 @@ from pathlib import Path
 import pytest
 
 from colmar import jsonout
-from colmar.cli import main
+from colmar.app.cli import main
 from colmar.config import load_config
 from colmar.errors import ColmarError
 from colmar.eval import parse_seeds, plan_episodes
-from colmar.eval.protocol import summary_columns
+from colmar.eval.statistics import summary_columns
 from colmar.scenes.spec import parse_scene_specs
 from colmar.train.config import ExperimentConfig
 from colmar.train.trainer import Trainer
@@ -209,7 +209,7 @@ def tiny_checkpoint(run_dir: Path, *overrides: str) -> Path:
 
 
 def test_two_methods_with_one_output_name_are_rejected(tmp_path):
-    from colmar.eval.protocol import parse_methods
+    from colmar.eval.plan import parse_methods
 
     checkpoint = tiny_checkpoint(tmp_path / "run")
     with pytest.raises(ColmarError, match=r"--methods \(as output names.*'random' is listed twice"):

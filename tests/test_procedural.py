@@ -14,7 +14,7 @@ import pytest
 import trimesh
 from scipy import ndimage
 
-from colmar.cli import main
+from colmar.app.cli import main
 from colmar.errors import SceneError
 from colmar.scenes.procedural import (
     EVAL_SEED_START,

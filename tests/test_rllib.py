@@ -55,7 +55,7 @@ def test_two_rllib_ppo_iterations_then_colmar_evaluate_runs_the_exported_policy(
     import ray
     import torch
 
-    from colmar import ray_session
+    from cluster import session as ray_session
     from colmar.integrations.rllib import SHARED_POLICY, export_rllib_policy, ppo_config
 
     experiment = ci_experiment()
@@ -91,7 +91,7 @@ def test_two_rllib_ppo_iterations_then_colmar_evaluate_runs_the_exported_policy(
 
 
 def test_bench_train_puts_rllib_beside_colmar_train_on_the_same_config(capsys):
-    from colmar.cli import main
+    from colmar.app.cli import main
 
     assert main(["bench", "train", "--config", str(CI_CONFIG), "--iterations", "3", "--rllib", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from colmar.cli import main
+from colmar.app.cli import main
 from tests.conftest import shared_scene
 
 
@@ -315,7 +315,7 @@ def test_a_saved_episode_needs_no_scene_mesh_to_be_reconstructed(tmp_path, capsy
     assert saved["psnr"] == result["psnr"] and saved["fit"]["views"] == result["views"]
     assert (tmp_path / "out" / "psnr_by_distance.png").is_file()
     # nor Open3D (a GPU machine may have none): the whole command, in a fresh process, never imports it
-    probe = ("import sys\nfrom colmar.cli import main\n"
+    probe = ("import sys\nfrom colmar.app.cli import main\n"
              f"assert main(['reconstruct', {str(episode)!r}, '--out', {str(tmp_path / 'fresh')!r}, "
              "'--iterations', '2']) == 0\nassert 'open3d' not in sys.modules, 'open3d was imported'")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from colmar.cli import main
+from colmar.app.cli import main
 from colmar.errors import SceneError
 from colmar.scenes import loaders
 from colmar.scenes.scene import Scene, SceneParams
@@ -189,7 +189,7 @@ def test_cli_scenes_info_json_and_errors(tmp_path, capsys):
 
 
 def test_cli_help_runs_without_heavy_imports():
-    result = subprocess.run([sys.executable, "-c", "import sys; from colmar.cli import main; "
+    result = subprocess.run([sys.executable, "-c", "import sys; from colmar.app.cli import main; "
                              "import contextlib, io\nwith contextlib.redirect_stdout(io.StringIO()):\n"
                              "    try: main(['--help'])\n    except SystemExit: pass\n"
                              "print('open3d' in sys.modules, 'torch' in sys.modules)"], capture_output=True, text=True)

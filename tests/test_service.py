@@ -111,7 +111,7 @@ def test_three_jobs_one_failing_survive_a_killed_service(local_cluster, tmp_path
 SUBMITTER = """
 import random, sys, time
 import ray
-from colmar.ray_session import NAMESPACE
+from cluster.session import NAMESPACE
 from services import evaluation as service
 from services.jobs import make_spec
 address, process, env = sys.argv[1], int(sys.argv[2]), eval(sys.argv[3])
@@ -186,7 +186,7 @@ def test_bad_submissions_name_the_value(tmp_path, capsys):
     from services.jobs import check_job_id
     with pytest.raises(ColmarError, match="job id"):
         check_job_id("../escape")
-    from colmar.cli import main
+    from colmar.app.cli import main
 
     # Rejected before any cluster is reached: --agents would win in the evaluation, the override elsewhere.
     assert main(["service", "submit", "--methods", "random", "--scenes", "procedural:1", "num_agents=3"]) == 2
@@ -225,7 +225,7 @@ def test_store_requeues_interrupted_jobs_in_order_and_reports_corruption(tmp_pat
 
 
 def test_a_stopped_services_jobs_are_read_from_its_store_read_only_without_ray(tmp_path, capsys):
-    from colmar.cli import main
+    from colmar.app.cli import main
 
     store = JobStore(tmp_path / "jobs.sqlite")
     store.add("done-one", tiny_spec())

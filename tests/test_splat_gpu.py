@@ -10,7 +10,7 @@ import os
 import pytest
 import torch
 
-from colmar.bench.splat import benchmark_scene
+from colmar.app.bench.splat import benchmark_scene
 from colmar.splat import rasterization
 
 pytestmark = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA (gsplat's kernels)")

@@ -8,7 +8,7 @@ import math
 import pytest
 import torch
 
-from colmar.bench.splat import benchmark_scene
+from colmar.app.bench.splat import benchmark_scene
 from colmar.splat import rasterization, rasterize_dense_reference
 from colmar.splat.rasterizer import ALPHA_MAX, project_gaussians
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from colmar.cli import main
+from colmar.app.cli import main
 from colmar.config import load_config
 from colmar.errors import ColmarError, ConfigError
 from colmar.plots import plot_training

@@ -8,9 +8,13 @@ each agent's trajectory in its own colour, its current position as a dot.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
+from colmar.baselines import method_label
+from colmar.eval.plan import method_file_name
+from colmar.eval.statistics import curve_bands
 from colmar.mapping.occupancy import TOP_COLOURS
 
 PROGRESS_STEPS = (10, 100, 200)
@@ -142,3 +146,41 @@ def plot_photometric(fits: dict[str, dict], out: str | Path, title: str) -> Path
     figure.savefig(out, dpi=110)
     plt.close(figure)
     return out
+
+
+def plot_curves(curves: list[dict], methods: Sequence[str], out_dir: Path) -> list[Path]:
+    """coverage_<method>.png (its curve per N x T) and coverage_N<N>_T<T>.png (every method's), with 95 % bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bands = curve_bands(curves)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def figure(name: str, title: str, lines: list[tuple[tuple, str]]) -> None:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for key, label in lines:
+            mean, half, count = bands[key]
+            steps = np.arange(1, len(mean) + 1)
+            line, = ax.plot(steps, mean, label=f"{label} (n={count})")
+            ax.fill_between(steps, mean - half, mean + half, alpha=0.2, color=line.get_color())
+        ax.set(title=title, xlabel="step", ylabel="coverage % (observable)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out_dir / name, dpi=120)
+        plt.close(fig)
+        written.append(out_dir / name)
+
+    for method in methods:
+        keys = sorted(k for k in bands if k[0] == method)
+        if keys:
+            figure(f"coverage_{method_file_name(method)}.png", f"{method_label(method)}: coverage vs step",
+                   [(key, f"N={key[1]}, T={key[2]}") for key in keys])
+    for agents, budget in sorted({(k[1], k[2]) for k in bands}):
+        figure(f"coverage_N{agents}_T{budget}.png", f"coverage vs step, N={agents}, T={budget} (95 % CI)",
+               [((method, agents, budget), method_label(method)) for method in methods
+                if (method, agents, budget) in bands])
+    return written

@@ -179,7 +179,7 @@ def load_job(folder: Path) -> Job:
 
 
 def _episode_key(row: dict) -> tuple:
-    from colmar.eval.protocol import KEY_FIELDS
+    from colmar.eval.plan import KEY_FIELDS
 
     return tuple(row.get(field) for field in KEY_FIELDS)
 

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from colmar.bench.common import limit_threads, machine_description, report
+from colmar.app.bench.common import limit_threads, machine_description, report
 
 
 def reference_agent_steps(vertices, triangles, poses, width, height, hfov_deg, max_range, voxel_size,

@@ -45,7 +45,7 @@ def make_evaluations(config: ExperimentConfig, run_dir: Path, address: str | Non
     """The trainer's evaluation hook (None when train.eval_every is 0); starts the service if none runs."""
     if not config.train.eval_every:
         return None
-    from colmar.ray_session import connect, joins_cluster
+    from cluster.session import connect, joins_cluster
     from services.submitter import TrainingEvaluations
 
     connect(address, max(1.0, config.train.workers * config.train.worker_cpus))
@@ -133,13 +133,13 @@ def supervise_training(args, run_dir: Path) -> int:
 
 
 def _supervised_train(args) -> None:
-    from colmar.cli import run_handler
+    from colmar.app.cli import run_handler
 
     sys.exit(run_handler(train_from_cli, args))
 
 
 def _report_ended_trainer(exitcode: int, run_dir: Path, address: str | None) -> int:
-    from colmar.ray_session import answers
+    from cluster.session import answers
     from colmar.train.checkpoint import list_checkpoints
 
     how = f"killed by signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"

@@ -504,7 +504,7 @@ def _scenes_generate(args) -> int:
 
 
 def _train(args) -> int:
-    from colmar.train.run import train_from_cli
+    from colmar.app.train import train_from_cli
 
     return train_from_cli(args)
 
@@ -588,8 +588,13 @@ def _evaluate(args) -> int:
     _check_output_folder(args.out, "--out", "results.jsonl", args.overwrite)
     reject_flag_overrides(args.overrides, {"num_agents": "--agents", "budget": "--budget"})
     config = load_config(EnvConfig, None, list(args.overrides))
+    if args.workers < 0:
+        raise ColmarError(f"--workers must be >= 0, got {args.workers}")
+    from cluster.evaluation import ray_executor
+
+    executor = ray_executor(args.workers) if args.workers else None  # else episode after episode, here
     result = run_evaluation(args.methods, args.scenes, args.agents, args.budget, args.seeds, args.out,
-                            workers=args.workers, config=config, show_progress=not args.quiet,
+                            executor=executor, config=config, show_progress=not args.quiet,
                             figures=not args.no_figures)
     print(result["paths"]["tables.md"].read_text())
     print(f"wrote {args.out}: {', '.join(sorted(p.name for p in result['paths'].values()))}")
@@ -597,7 +602,7 @@ def _evaluate(args) -> int:
 
 
 def _bench_sensing(args) -> int:
-    from colmar.bench.sensing import run_sensing_benchmark
+    from colmar.app.bench.sensing import run_sensing_benchmark
 
     return run_sensing_benchmark(args)
 
@@ -653,25 +658,25 @@ def _view(args) -> int:
 
 
 def _bench_env(args) -> int:
-    from colmar.bench.env import run_env_benchmark
+    from colmar.app.bench.env import run_env_benchmark
 
     return run_env_benchmark(args)
 
 
 def _bench_rollout(args) -> int:
-    from colmar.bench.rollout import run_rollout_benchmark
+    from colmar.app.bench.rollout import run_rollout_benchmark
 
     return run_rollout_benchmark(args)
 
 
 def _bench_train(args) -> int:
-    from colmar.bench.train import run_train_benchmark
+    from colmar.app.bench.train import run_train_benchmark
 
     return run_train_benchmark(args)
 
 
 def _bench_splat(args) -> int:
-    from colmar.bench.splat import run_splat_benchmark
+    from colmar.app.bench.splat import run_splat_benchmark
 
     return run_splat_benchmark(args)
 
@@ -683,7 +688,7 @@ def _service(args) -> int:
 
 
 def _demo(args) -> int:
-    from colmar.demo import run_demo
+    from colmar.app.demo import run_demo
 
     return run_demo(args)
 

@@ -106,7 +106,7 @@ def train_and_evaluate(out: Path, overrides: list[str]):
     from colmar.config import load_config
     from colmar.errors import ColmarError
     from colmar.train.config import ExperimentConfig
-    from colmar.train.run import make_evaluations, make_pool
+    from colmar.app.train import make_evaluations, make_pool
     from colmar.train.trainer import Trainer
 
     config = load_config(ExperimentConfig, DEMO_CONFIG, overrides)

@@ -10,8 +10,8 @@ import time
 
 import numpy as np
 
-from colmar.bench.common import limit_threads, machine_description, report
-from colmar.bench.env import reference_agent_steps
+from colmar.app.bench.common import limit_threads, machine_description, report
+from colmar.app.bench.env import reference_agent_steps
 
 
 def run_sensing_benchmark(args) -> int:

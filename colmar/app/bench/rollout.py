@@ -13,7 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from colmar.bench.common import machine_description, report
+from colmar.app.bench.common import machine_description, report
 from colmar.errors import ColmarError
 
 WARMUP_ITERATIONS = 2  # first-cast allocations, the first visit of each scene
@@ -68,9 +68,9 @@ def run_rollout_benchmark(args) -> int:
     import torch
 
     from cluster.runtime import RayWorkerPool
-    from colmar.bench.common import limit_threads
+    from colmar.app.bench.common import limit_threads
     from colmar.config import load_config
-    from colmar.ray_session import connect
+    from cluster.session import connect
     from colmar.rl import Learner
     from colmar.scenes.prepare import prepare_scenes
     from colmar.scenes.spec import parse_scene_specs
@@ -154,7 +154,7 @@ def run_rollout_benchmark(args) -> int:
         import json
         from pathlib import Path
 
-        from colmar.bench.figures import stage_bars
+        from colmar.app.bench.figures import stage_bars
 
         bars = {}
         if args.before:

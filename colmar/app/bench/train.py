@@ -9,7 +9,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from colmar.bench.common import machine_description, report
+from colmar.app.bench.common import machine_description, report
 from colmar.errors import ColmarError
 
 WARMUP_ITERATIONS = 2  # Ray start-up, the first visit of each scene
@@ -18,11 +18,11 @@ WARMUP_ITERATIONS = 2  # Ray start-up, the first visit of each scene
 def run_train_benchmark(args) -> int:
     import torch
 
-    from colmar.bench.common import limit_threads
-    from colmar.bench.rollout import env_only_rate
+    from colmar.app.bench.common import limit_threads
+    from colmar.app.bench.rollout import env_only_rate
     from colmar.config import load_config
     from colmar.train.config import ExperimentConfig
-    from colmar.train.run import make_pool, prepare_training_scenes
+    from colmar.app.train import make_pool, prepare_training_scenes
     from colmar.train.trainer import Trainer
 
     if args.iterations <= WARMUP_ITERATIONS:
@@ -72,7 +72,7 @@ def rllib_rate(config, iterations: int) -> float:
                           f"`make test-rllib` builds (.venv-rllib)") from None
     import ray
 
-    from colmar import ray_session
+    from cluster import session as ray_session
 
     ray_session.connect(num_cpus=max(1, config.train.workers) * config.train.worker_cpus + 1)
     try:

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from colmar.bench.common import limit_threads, machine_description, median_ms, report
+from colmar.app.bench.common import limit_threads, machine_description, median_ms, report
 
 
 def benchmark_scene(n: int, width: int, height: int, seed: int = 0, dtype=None):
