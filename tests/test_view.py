@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from colmar import cli
+from colmar.app import cli
 
 viser = pytest.importorskip("viser", reason="viser (the `view` extra) is not installed")
 
@@ -104,6 +104,31 @@ def test_a_job_switches_between_its_methods_episodes(server, episode_dir, tmp_pa
     assert page.episodes["greedy"].shown_frustums == 0 and page.episodes["random"].shown_frustums == 14
     page.episodes["random"].slider.value = 2  # the episode's method is random: its curve is recorded
     assert "coverage so far 20.0 %" in page.episodes["random"].progress.content
+
+
+def test_a_real_service_jobs_folder_shows_each_methods_episode_curve_and_fit(server, tmp_path):
+    """Issue 20: the folder the service's runner writes (not one assembled by hand) is viewable as a job."""
+    from colmar.config import to_dict
+    from colmar.env import EnvConfig
+    from services.jobs import make_spec
+    from services.runner import run_job
+
+    env = to_dict(EnvConfig(num_agents=2, budget=6))
+    spec = make_spec(methods="random,greedy", scenes="procedural:3:rooms=1", agents="2", budgets="6", seeds="1",
+                     env=env, reconstruct="all", splat_iterations=10)
+    job_dir = tmp_path / "jobs" / "view-job"
+    run_job("view-job", spec, job_dir, {"wandb_mode": "disabled"})
+    page = build_page(server, resolve_target(str(job_dir)))
+    assert set(page.episodes) == set(page.fits) == {"random", "greedy"}
+    curves = {json.loads(line)["method"]: json.loads(line)["coverage_curve"]
+              for line in (job_dir / "eval" / "curves.jsonl").read_text().splitlines()}
+    for method in ("random", "greedy"):
+        page.method.value = method
+        assert page.episodes[method].shown_frustums > 0
+        assert all(page.episodes[other].shown_frustums == 0 for other in page.episodes if other != method)
+        page.episodes[method].slider.value = 3  # the job's evaluation curve of this very episode
+        assert f"coverage so far {curves[method][2]:.1f} %" in page.episodes[method].progress.content
+        assert len(page.fits[method].test_cameras) > 0
 
 
 def _free_port() -> int:
