@@ -263,6 +263,22 @@ def test_backend_selection():
         rasterization(*scene, 16, 12, backend="gsplat")
 
 
+@pytest.mark.parametrize("fn", [rasterization, rasterize_dense_reference])
+def test_a_wrong_shape_is_one_error_naming_the_argument(fn):
+    means, quats, scales, opacities, colors, viewmats, Ks = benchmark_scene(50, 16, 12)
+    cases = [((means[:, :2], quats, scales, opacities, colors, viewmats, Ks), r"means: expected shape \(N, 3\)"),
+             ((means, quats[:40], scales, opacities, colors, viewmats, Ks), r"quats: expected shape \(50, 4\)"),
+             ((means, quats, scales, opacities[:, None], colors, viewmats, Ks), r"opacities: expected shape \(50,\)"),
+             ((means, quats, scales, opacities, colors[:10], viewmats, Ks), r"colors: expected \(N, D\) or \(C, N, D\)"),
+             ((means, quats, scales, opacities, colors, viewmats[0], Ks), r"viewmats: expected shape \(C, 4, 4\)"),
+             ((means, quats, scales, opacities, colors, viewmats, Ks.repeat(2, 1, 1)), r"Ks: expected shape \(1, 3, 3\)")]
+    for arguments, message in cases:
+        with pytest.raises(ValueError, match=message):
+            fn(*arguments, 16, 12)
+    with pytest.raises(ValueError, match="sh_degree 1 needs K >= 4"):
+        fn(means, quats, scales, opacities, colors[:, None, :], viewmats, Ks, 16, 12, sh_degree=1)
+
+
 def test_tile_culled_reference_equals_dense_reference():
     scene = benchmark_scene(300, 40, 30, seed=8, dtype=torch.float64)
     with torch.no_grad():

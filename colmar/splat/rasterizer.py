@@ -121,7 +121,6 @@ def _colors_per_camera(means: Tensor, colors: Tensor, viewmats: Tensor, sh_degre
         return colors
     from gsplat.cuda._torch_impl import _spherical_harmonics  # pure torch, no CUDA build needed
 
-    assert (sh_degree + 1) ** 2 <= colors.shape[-2], colors.shape
     campos = torch.inverse(viewmats)[:, :3, 3]
     dirs = means[None, :, :] - campos[:, None, :]
     shs = torch.broadcast_to(colors[None], (C,) + colors.shape) if colors.dim() == 3 else colors
@@ -351,8 +350,37 @@ def _rasterize_cpu(means, quats, scales, opacities, colors, viewmats, Ks, width,
 # ----------------------------------------------------------------------------- public API
 
 
-def rasterization(means: Tensor, quats: Tensor, scales: Tensor, opacities: Tensor, colors: Tensor,
-                  viewmats: Tensor, Ks: Tensor, width: int, height: int, near_plane: float = 0.01,
+def check_inputs(means: Tensor, quats: Tensor, scales: Tensor, opacities: Tensor, colors: Tensor,
+                 viewmats: Tensor, Ks: Tensor, sh_degree: Optional[int] = None) -> None:
+    """gsplat's shapes, checked on entry: a wrong one is one ValueError naming the argument, its
+    expected shape and the one it has (a mismatch deep in the rasterizer says neither)."""
+    if means.dim() != 2 or means.shape[1] != 3:
+        raise ValueError(f"means: expected shape (N, 3), got {tuple(means.shape)}")
+    if viewmats.dim() != 3 or viewmats.shape[1:] != (4, 4):
+        raise ValueError(f"viewmats: expected shape (C, 4, 4), got {tuple(viewmats.shape)}")
+    n, c = means.shape[0], viewmats.shape[0]
+    for name, tensor, shape in (("quats", quats, (n, 4)), ("scales", scales, (n, 3)), ("opacities", opacities, (n,)),
+                                ("Ks", Ks, (c, 3, 3))):
+        if tuple(tensor.shape) != shape:
+            raise ValueError(f"{name}: expected shape {shape} (N = {n} Gaussians, C = {c} cameras), "
+                             f"got {tuple(tensor.shape)}")
+    leading = tuple(colors.shape[:-1] if sh_degree is None else colors.shape[:-2])
+    if leading not in ((n,), (c, n)) or (sh_degree is not None and colors.shape[-1] != 3):
+        expected = "(N, D) or (C, N, D)" if sh_degree is None else "(N, K, 3) or (C, N, K, 3) SH coefficients"
+        raise ValueError(f"colors: expected {expected} (N = {n}, C = {c}), got {tuple(colors.shape)}")
+    if sh_degree is not None and colors.shape[-2] < (sh_degree + 1) ** 2:
+        raise ValueError(f"colors: sh_degree {sh_degree} needs K >= {(sh_degree + 1) ** 2} coefficients, "
+                         f"got {colors.shape[-2]}")
+
+
+def rasterization(means: Tensor,  # (N, 3) centres, world frame
+                  quats: Tensor,  # (N, 4) rotations, wxyz (normalised inside)
+                  scales: Tensor,  # (N, 3) standard deviations (activated, not log)
+                  opacities: Tensor,  # (N,) in [0, 1] (activated)
+                  colors: Tensor,  # (N, D) or (C, N, D); with sh_degree (N, K, 3) or (C, N, K, 3) SH coefficients
+                  viewmats: Tensor,  # (C, 4, 4) world-to-camera, OpenCV frame
+                  Ks: Tensor,  # (C, 3, 3) pinhole intrinsics, pixels
+                  width: int, height: int, near_plane: float = 0.01,
                   far_plane: float = 1e10, sh_degree: Optional[int] = None, render_mode: str = "RGB",
                   backgrounds: Optional[Tensor] = None, eps2d: float = 0.3, backend: str = "auto",
                   tile_size: int = 16, packed: bool = False, **gsplat_kwargs):
@@ -360,7 +388,8 @@ def rasterization(means: Tensor, quats: Tensor, scales: Tensor, opacities: Tenso
     info), info as gsplat's (means2d with retain_grad, radii (C,N,2) int32, width, height,
     n_cameras, gaussian_ids None...). backend "auto" = gsplat for CUDA tensors when CUDA is
     available, else "cpu". The CPU backend always returns unpacked info (packed is ignored);
-    extra keyword arguments go to gsplat only."""
+    extra keyword arguments go to gsplat only. Shapes are checked on entry (`check_inputs`)."""
+    check_inputs(means, quats, scales, opacities, colors, viewmats, Ks, sh_degree)
     if backend == "auto":
         backend = "gsplat" if (torch.cuda.is_available() and means.is_cuda) else "cpu"
     if backend == "gsplat":
@@ -406,7 +435,9 @@ def rasterize_dense_reference(means: Tensor, quats: Tensor, scales: Tensor, opac
     """Brute force: every projected Gaussian at every pixel, same culling rules, per-pixel
     depth-sorted cumprod compositing, plain autograd (each pixel chunk checkpointed).
     cull_to_tiles=True (for large benchmarks) evaluates each tile_size^2 tile only against the
-    Gaussians whose bounding box overlaps it: exact, as the others have alpha = 0 there."""
+    Gaussians whose bounding box overlaps it: exact, as the others have alpha = 0 there. Inputs as
+    `rasterization`'s, checked the same way."""
+    check_inputs(means, quats, scales, opacities, colors, viewmats, Ks, sh_degree)
     C = viewmats.shape[0]
     proj, feats, opac, backgrounds = _prepare(means, quats, scales, opacities, colors, viewmats, Ks, width,
                                               height, near_plane, far_plane, sh_degree, render_mode,
