@@ -68,9 +68,9 @@ def run_rollout_benchmark(args) -> int:
     import torch
 
     from cluster.runtime import RayWorkerPool
+    from cluster.session import connect
     from colmar.app.bench.common import limit_threads
     from colmar.config import load_config
-    from cluster.session import connect
     from colmar.rl import Learner
     from colmar.scenes.prepare import prepare_scenes
     from colmar.scenes.spec import parse_scene_specs
