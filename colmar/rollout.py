@@ -55,13 +55,13 @@ class EpisodeRecorder:
         """Write the episode folder (`staged_result`: episode.json, what makes a folder an episode, last; an
         interrupted save leaves no truncated file and nothing that reads as an episode)."""
         from colmar.splat.testviews import render_test_views
+        from colmar.splat.views import ViewSet
 
         with staged_result(folder, "episode.json") as staging:
             poses = np.concatenate(self.poses)
-            np.savez_compressed(staging / "views.npz", rgb=np.concatenate(self.rgb),
-                                depth=np.concatenate(self.depth), poses=poses, extrinsics=extrinsic_matrices(poses),
-                                step=np.concatenate(self.steps),
-                                agent=np.tile(np.arange(len(self.env.poses)), len(self.poses)))
+            ViewSet(np.concatenate(self.rgb), np.concatenate(self.depth), extrinsic_matrices(poses), self.camera).save(
+                staging / "views.npz", poses=poses, step=np.concatenate(self.steps),
+                agent=np.tile(np.arange(len(self.env.poses)), len(self.poses)))
             grid = self.env.scene.grid
             np.savez_compressed(staging / "floor_maps.npz", codes=np.stack(self.floor_maps),
                                 origin=grid.origin[:2], cell_size=grid.cell_size,
@@ -71,10 +71,8 @@ class EpisodeRecorder:
             self.env.team_map.tsdf.extract_mesh().export(staging / "tsdf_mesh.ply")
             # The scene's held-out views (policy-independent) go with the episode, so a reconstruction
             # needs neither the scene mesh nor a renderer.
-            test = render_test_views(self.env.scene, self.camera, supersample=SAVED_VIEW_SUPERSAMPLE)
-            np.savez_compressed(staging / "test_views.npz", rgb=np.stack([view[0] for view in test]),
-                                depth=np.stack([view[1] for view in test]),
-                                extrinsics=np.stack([view[2] for view in test]))
+            render_test_views(self.env.scene, self.camera, supersample=SAVED_VIEW_SUPERSAMPLE).save(
+                staging / "test_views.npz")
             meta = {"camera": dataclasses.asdict(self.camera), "supersample": SAVED_VIEW_SUPERSAMPLE,
                     "scene": dataclasses.asdict(_absolute(source)), "metrics": row,
                     "env_config": dataclasses.asdict(self.env.config), "coverage_curve": coverage_curve}

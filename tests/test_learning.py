@@ -39,10 +39,8 @@ def standard_error(values: np.ndarray) -> float:
     return float(values.std(ddof=1) / np.sqrt(len(values)))
 
 
-@pytest.mark.timeout(1500)
-def test_trained_policy_beats_untrained_within_20k_agent_steps(tmp_path):
-    config = load_config(ExperimentConfig, CONFIG, OVERRIDES)
-    trainer = Trainer(config, tmp_path / "run")
+def trained_beats_untrained(config, run_dir, pool=None) -> None:
+    trainer = Trainer(config, run_dir, pool=pool)
     untrained_path = trainer._save_checkpoint()  # iteration 0: the initial weights
     untrained = CheckpointPolicy(str(untrained_path), "untrained")
     trainer.run(show_progress=False)
@@ -54,6 +52,29 @@ def test_trained_policy_beats_untrained_within_20k_agent_steps(tmp_path):
     margin = 3 * np.hypot(standard_error(before_reward), standard_error(after_reward))
     assert after_reward.mean() >= before_reward.mean() + margin, (before_reward, after_reward)
     assert after_coverage.mean() >= before_coverage.mean() + 3.0, (before_coverage, after_coverage)
+
+
+@pytest.mark.timeout(1500)
+def test_trained_policy_beats_untrained_within_20k_agent_steps(tmp_path):
+    trained_beats_untrained(load_config(ExperimentConfig, CONFIG, OVERRIDES), tmp_path / "run")
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1500)
+def test_async_mode_learns_too(tmp_path):
+    """Issue 15: two Ray workers, the learner consuming fragments as they come with a policy lag of at most 1
+    (PPO's clipped ratio on the behaviour log-probs corrects it); the same samples, the same verdict."""
+    import ray
+
+    from cluster.runtime import RayWorkerPool
+
+    config = load_config(ExperimentConfig, CONFIG, ["train.workers=2", "train.slots_per_worker=1", "train.mode=async",
+                                                    "train.max_policy_lag=1"])
+    ray.init(num_cpus=2, include_dashboard=False, namespace="colmar")
+    try:
+        trained_beats_untrained(config, tmp_path / "run", pool=RayWorkerPool(config))
+    finally:
+        ray.shutdown()
 
 
 @pytest.mark.timeout(1500)

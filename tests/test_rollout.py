@@ -202,11 +202,11 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
 
 
 def test_nearest_episode_camera_is_the_distance_between_camera_centres():
-    from colmar.geometry import PinholeCamera, Pose, extrinsic_matrix
+    from colmar.geometry import Pose, extrinsic_matrix
     from colmar.splat.reconstruct import nearest_episode_camera_m
 
     def views(*poses):  # orientation must not matter: only where each camera is
-        return [(None, None, extrinsic_matrix(Pose(*pose)), PinholeCamera()) for pose in poses]
+        return np.stack([extrinsic_matrix(Pose(*pose)) for pose in poses])
 
     episode = views((0, 0, 1, 0.0), (2, 0, 1, 1.5, -0.3))
     test = views((0.3, 0, 1, 2.0), (2, 0.4, 1.3, -1.0, 0.2), (0, 0, 1, 3.0))
@@ -296,11 +296,11 @@ def test_a_saved_episode_needs_no_scene_mesh_to_be_reconstructed(tmp_path, capsy
     assert main(["rollout", "--method", "random", "--scene", "procedural:3:rooms=1", "--budget", "2",
                  "--save-episode", str(episode), "sensor.width=32", "sensor.height=32", "observation.map_size=32"]) == 0
     meta, views, _, _ = load_episode(episode)
-    saved = episode_test_views(episode, meta, views[0][3])
+    saved = episode_test_views(episode, meta, views.camera)
     (episode / "test_views.npz").rename(tmp_path / "test_views.npz")
-    rendered = episode_test_views(episode, meta, views[0][3])  # an older episode: rendered from the scene
-    for (rgb, depth, extrinsic, _), (rgb2, depth2, extrinsic2, _) in zip(saved, rendered, strict=True):
-        assert np.array_equal(rgb, rgb2) and np.array_equal(depth, depth2) and np.array_equal(extrinsic, extrinsic2)
+    rendered = episode_test_views(episode, meta, views.camera)  # an older episode: rendered from the scene
+    for name in ("rgb", "depth", "viewmats"):
+        assert np.array_equal(getattr(saved, name), getattr(rendered, name)), name
     moved_mesh = json.loads((episode / "episode.json").read_text())
     moved_mesh["scene"].update(kind="mesh", path=str(tmp_path / "moved.ply"))
     (episode / "episode.json").write_text(json.dumps(moved_mesh))
@@ -346,7 +346,7 @@ def test_the_tsdf_mesh_is_scored_as_the_fit_is(tmp_path, capsys, monkeypatch):
     assert Image.open(tmp_path / "out" / "test_views_tsdf_mesh.png").size[0] == 9 * 128  # 3 views a row
 
     meta, views, _, _ = load_episode(episode)
-    test = episode_test_views(episode, meta, views[0][3])
+    test = episode_test_views(episode, meta, views.camera)
     parse_scene_spec("procedural:3:rooms=1")[0].load().mesh.export(episode / "tsdf_mesh.ply")
     exact, _ = tsdf_mesh_metrics(episode, meta, test, observed_masks(test, views))
     assert exact["psnr"] > 40 and exact["depth_l1_cm"] < 0.1 and exact["ssim"] > 0.99

@@ -15,6 +15,7 @@ from colmar.splat import metrics as M
 from colmar.splat import testviews
 from colmar.splat.export import load_ply, save_ply
 from colmar.splat.model import SH_C0, init_params, points_from_views, voxel_downsample
+from colmar.splat.views import ViewSet
 
 from conftest import box_room
 
@@ -110,7 +111,7 @@ def test_points_from_views_backprojects_valid_pixels():
     depth[0, 0] = 0
     rgb = np.full((6, 8, 3), 255, np.uint8)
     extrinsic = extrinsic_matrices(np.array([[0, 0, 1, 0, 0]]))[0]
-    points, colors = points_from_views([(rgb, depth, extrinsic, camera)])
+    points, colors = points_from_views(ViewSet(rgb[None], depth[None], extrinsic[None], camera))
     assert len(points) == 47
     np.testing.assert_allclose(points[:, 0], 2.0, atol=1e-9)  # yaw 0 looks along +x
     np.testing.assert_allclose(colors, 1.0)
@@ -288,14 +289,14 @@ def test_test_views_are_deterministic_and_face_surfaces(room_scene):
     centers = np.stack([-e[:3, :3].T @ e[:3, 3] for e in first])
     assert room_scene.in_flight_volume(centers).all()
     views = testviews.render_test_views(room_scene, camera, count=3, seed=0)
-    assert views[0][0].dtype == np.uint8 and views[0][0].shape == (24, 32, 3)
-    assert not testviews.observed_masks(views, []).any()
+    assert views.rgb.dtype == np.uint8 and views.rgb.shape == (3, 24, 32, 3)
+    assert not testviews.observed_masks(views, views[:0]).any()
     masks = testviews.observed_masks(views, views)  # a view sees all its own surface pixels, and only those
     assert masks.shape == (3, 24, 32)
-    np.testing.assert_array_equal(masks, np.stack([view[1] > 0 for view in views]))
-    behind = [(rgb, depth, np.diag([-1.0, 1.0, -1.0, 1.0]) @ extrinsic, camera)  # turned around in place
-              for rgb, depth, extrinsic, camera in views[:1]]
-    assert not testviews.observed_masks(views[:1], behind).any()
+    np.testing.assert_array_equal(masks, views.depth > 0)
+    first = views[:1]
+    behind = ViewSet(first.rgb, first.depth, np.diag([-1.0, 1.0, -1.0, 1.0]) @ first.viewmats, camera)  # turned around
+    assert not testviews.observed_masks(first, behind).any()
 
 
 # ---------------------------------------------------------------------------- tiny fit
@@ -306,7 +307,7 @@ def _box_views(scene, camera, count, seed):
     poses[:, 4] = rng.uniform(-0.3, 0.3, count)
     extrinsics = extrinsic_matrices(poses)
     depth, rgb = scene.renderer.render(camera, extrinsics)
-    return [(rgb[i], depth[i], extrinsics[i], camera) for i in range(count)]
+    return ViewSet(rgb, depth, extrinsics, camera)
 
 
 def _tiny_fit(room_scene, width, height, train_count, min_gain_db=3.0, check_ssim=True, **overrides):
@@ -418,3 +419,18 @@ def test_the_gpu_extras_nvcc_is_found_where_torch_looks_for_none(tmp_path, monke
     link = Path(changes["LIBRARY_PATH"]) / "libcudart.so"
     assert link.resolve() == (home / "lib" / "libcudart.so.13").resolve()
     assert toolkit.use_wheel_toolkit() == {}  # found now: nothing more to set
+
+
+def test_a_view_set_checks_its_shapes_and_slices_as_one():
+    camera = PinholeCamera(8, 6, 90.0)
+    rgb, depth = np.zeros((3, 6, 8, 3), np.uint8), np.ones((3, 6, 8), np.float32)
+    viewmats = np.tile(np.eye(4), (3, 1, 1))
+    views = ViewSet(rgb, depth, viewmats, camera)
+    assert len(views) == 3 and len(views[1:]) == 2 and views[[0, 2]].viewmats.shape == (2, 4, 4)
+    assert views.Ks.shape == (3, 3, 3) and np.array_equal(views.Ks[0], camera.intrinsic)
+    with pytest.raises(ValueError, match=r"ViewSet.depth: expected shape \(3, 6, 8\)"):
+        ViewSet(rgb, depth[:, :5], viewmats, camera)
+    with pytest.raises(ValueError, match=r"ViewSet.rgb: expected shape \(2, 6, 8, 3\)"):
+        ViewSet(rgb, depth[:2], viewmats[:2], camera)
+    with pytest.raises(TypeError, match=r"views\[1:2\]"):
+        views[1]

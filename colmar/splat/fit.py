@@ -6,7 +6,7 @@ gsplat style, small and functional:
 - `render_gaussians(params, extrinsics, camera)` -> (rgb (C,H,W,3) in [0,1], depth (C,H,W), alpha (C,H,W))
 - `evaluate_views(params, views)` -> (dict(psnr, psnr_observed, ssim, lpips, depth_l1_cm), rendered rgb)
 
-A view is (rgb uint8 HxWx3, depth float32 HxW 0=invalid, extrinsic 4x4 world->camera, camera).
+Views come as one `colmar.splat.views.ViewSet` (rgb (V,H,W,3) uint8, depth (V,H,W), viewmats (V,4,4), camera).
 Loss: (1 - λ) L1 + λ (1 - SSIM) with λ = 0.2, plus `depth_weight` x L1 of the expected
 depth on valid GT pixels (metres). Adam per parameter (means x scene_scale, decayed 100x
 over the run), densify/prune by gsplat's DefaultStrategy (pure torch), a hard cap on the
@@ -33,6 +33,7 @@ from colmar.errors import ColmarError
 from colmar.geometry import PinholeCamera, camera_center
 from colmar.splat import metrics as splat_metrics
 from colmar.splat.model import activated, init_params, params_sh_degree, points_from_views
+from colmar.splat.views import ViewSet
 
 
 @dataclass(frozen=True)
@@ -127,9 +128,11 @@ def fit_device(backend: str = "auto") -> torch.device:
     return torch.device("cuda") if backend in ("auto", "gsplat") and torch.cuda.is_available() else torch.device("cpu")
 
 
-def _views_to_tensors(extrinsics, cameras, device="cpu") -> tuple[torch.Tensor, torch.Tensor]:
-    viewmats = torch.as_tensor(np.asarray(extrinsics, dtype=np.float64).reshape(-1, 4, 4), dtype=torch.float32)
-    Ks = torch.as_tensor(np.stack([camera.intrinsic for camera in cameras]), dtype=torch.float32)
+def _views_to_tensors(viewmats: np.ndarray, Ks: np.ndarray, device="cpu") -> tuple[torch.Tensor, torch.Tensor]:
+    """float32 (C, 4, 4) world-to-camera and (C, 3, 3) intrinsics on `device`, as the rasterizer takes them."""
+    viewmats = torch.as_tensor(np.asarray(viewmats, dtype=np.float64).reshape(-1, 4, 4), dtype=torch.float32)
+    # np.array copies: Ks may be a read-only broadcast view (ViewSet.Ks), which torch warns about.
+    Ks = torch.as_tensor(np.array(Ks, dtype=np.float64).reshape(-1, 3, 3), dtype=torch.float32)
     return viewmats.to(device), Ks.to(device)
 
 
@@ -154,7 +157,8 @@ def render_gaussians(params, extrinsics, camera: PinholeCamera, backend: str = "
     rgbs, depths, alphas = [], [], []
     for start in range(0, len(extrinsics), batch):
         chunk = extrinsics[start:start + batch]
-        viewmats, Ks = _views_to_tensors(chunk, [camera] * len(chunk), params["means"].device)
+        viewmats, Ks = _views_to_tensors(chunk, np.broadcast_to(camera.intrinsic, (len(chunk), 3, 3)),
+                                         params["means"].device)
         colors, alpha, _ = rasterize(params, viewmats, Ks, camera.width, camera.height, degree, backend, eps2d=eps2d)
         rgbs.append(colors[..., :3].clamp(0, 1).cpu().numpy())
         depths.append(torch.nan_to_num(colors[..., 3]).cpu().numpy())
@@ -166,24 +170,18 @@ def render_gaussians(params, extrinsics, camera: PinholeCamera, backend: str = "
             np.concatenate(alphas).astype(np.float32))
 
 
-def evaluate_views(params, views, observed_masks=None, backend: str = "auto",
+def evaluate_views(params, views: ViewSet, observed_masks=None, backend: str = "auto",
                    eps2d: float = SplatFitConfig.eps2d) -> tuple[dict[str, float], np.ndarray]:
-    """Metrics of `params` rendered at `views` (all with the same camera) against their GT RGB-D,
-    and the rendered RGB (V, H, W, 3) float32 in [0, 1] they were computed on.
+    """Metrics of `params` rendered at `views` against their GT RGB-D, and the rendered RGB
+    (V, H, W, 3) float32 in [0, 1] they were computed on.
 
     `observed_masks` (V, H, W) bool (e.g. `testviews.observed_masks`) gives psnr_observed
     (nan without it); LPIPS is nan below 31 pixels a side.
     """
-    if not views:
+    if not len(views):
         raise ValueError("evaluate_views needs at least one view")
-    camera = views[0][3]
-    if any(view[3] != camera for view in views):
-        raise ValueError("evaluate_views: all views must share one camera")
-    rgb, depth, _ = render_gaussians(params, np.stack([view[2] for view in views]), camera, backend=backend,
-                                     eps2d=eps2d)
-    gt_rgb = np.stack([view[0] for view in views])
-    gt_depth = np.stack([view[1] for view in views]).astype(np.float32)
-    return splat_metrics.image_metrics(rgb, gt_rgb, depth, gt_depth, observed_masks), rgb
+    rgb, depth, _ = render_gaussians(params, views.viewmats, views.camera, backend=backend, eps2d=eps2d)
+    return splat_metrics.image_metrics(rgb, views.rgb, depth, views.depth.astype(np.float32), observed_masks), rgb
 
 
 # ---------------------------------------------------------------------------- loss
@@ -258,7 +256,7 @@ def _cap_gaussians(params, optimizers, strategy_state, cap: int) -> int:
     return excess
 
 
-def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitConfig = SplatFitConfig(),
+def fit_gaussians(views: ViewSet, init_points=None, init_colors=None, config: SplatFitConfig = SplatFitConfig(),
                   backend: str = "auto", progress=None):
     """Fit Gaussians to RGB-D `views`; returns (params nn.ParameterDict, stats dict).
 
@@ -275,29 +273,27 @@ def fit_gaussians(views, init_points=None, init_colors=None, config: SplatFitCon
         torch.set_num_threads(previous_threads)
 
 
-def _fit_gaussians(views, init_points, init_colors, config: SplatFitConfig, backend: str, progress):
-    if not views:
+def _fit_gaussians(views: ViewSet, init_points, init_colors, config: SplatFitConfig, backend: str, progress):
+    if not len(views):
         raise ValueError("fit_gaussians needs at least one view")
     resolved = config.resolved()
     torch.manual_seed(config.seed)
     generator = torch.Generator().manual_seed(config.seed)
-    width, height = views[0][3].width, views[0][3].height
-    if any((view[3].width, view[3].height) != (width, height) for view in views):
-        raise ValueError("fit_gaussians: all views must have the same image size")
+    width, height = views.camera.width, views.camera.height
     if init_points is None or len(init_points) == 0:
         init_points, init_colors = points_from_views(views, seed=config.seed)
     device = fit_device(backend)
     params = init_params(init_points, init_colors, voxel=config.init_voxel, max_count=config.init_max,
                          sh_degree=config.sh_degree, init_opacity=config.init_opacity, seed=config.seed).to(device)
-    extrinsics = np.stack([np.asarray(view[2], dtype=np.float64) for view in views])
+    extrinsics = views.viewmats
     scene_scale = config.scene_scale or _scene_scale(extrinsics, np.asarray(init_points).reshape(-1, 3))
     optimizers = _optimizers(params, config, scene_scale)
     means_decay = torch.optim.lr_scheduler.ExponentialLR(
         optimizers["means"], gamma=config.lr_means_final_factor ** (1.0 / max(1, config.iterations)))
 
-    gt_rgb = torch.as_tensor(np.stack([np.asarray(view[0]) for view in views])).to(device).float() / 255.0
-    gt_depth = torch.as_tensor(np.stack([np.asarray(view[1], dtype=np.float32) for view in views])).to(device)
-    viewmats_all, Ks_all = _views_to_tensors(extrinsics, [view[3] for view in views], device)
+    gt_rgb = torch.as_tensor(views.rgb).to(device).float() / 255.0
+    gt_depth = torch.as_tensor(views.depth.astype(np.float32)).to(device)
+    viewmats_all, Ks_all = _views_to_tensors(views.viewmats, views.Ks, device)
 
     strategy = state = None
     if config.densify:

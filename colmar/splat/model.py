@@ -17,6 +17,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from colmar.geometry import PinholeCamera, backproject
+from colmar.splat.views import ViewSet
 
 SH_C0 = 0.28209479177387814
 
@@ -48,17 +49,12 @@ def voxel_downsample(points: np.ndarray, colors: np.ndarray, voxel: float) -> tu
     return means[:, :3], means[:, 3:]
 
 
-def points_from_views(views, max_points: int = 400_000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Back-projected coloured points (M, 3) and colours in [0, 1] of RGB-D views.
-
-    `views` is a list of (rgb uint8 HxWx3, depth float32 HxW 0=invalid, extrinsic 4x4, camera).
-    """
+def points_from_views(views: ViewSet, max_points: int = 400_000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Back-projected points (M, 3) of RGB-D views and their colours (M, 3) in [0, 1]."""
     all_points, all_colors = [], []
-    for rgb, depth, extrinsic, camera in views:
-        depth = np.asarray(depth)
-        valid = depth > 0
-        all_points.append(backproject(depth, camera, np.asarray(extrinsic, dtype=np.float64)))
-        all_colors.append(np.asarray(rgb)[valid].astype(np.float64) / 255.0)
+    for rgb, depth, extrinsic in zip(views.rgb, views.depth, views.viewmats):
+        all_points.append(backproject(depth, views.camera, extrinsic))
+        all_colors.append(rgb[depth > 0].astype(np.float64) / 255.0)
     if not all_points:
         return np.zeros((0, 3)), np.zeros((0, 3))
     points, colors = np.concatenate(all_points), np.concatenate(all_colors)

@@ -15,7 +15,6 @@ import dataclasses
 import json
 import sys
 import time
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +22,7 @@ import numpy as np
 from colmar import jsonout
 from colmar.errors import ColmarError, ConfigError
 from colmar.geometry import PinholeCamera, camera_center
+from colmar.splat.views import ViewSet, load_arrays
 from colmar.staging import staged_result
 
 COMPARISON_COLUMNS = 4  # test views a row of test_views.png; test_errors.png has twice as many
@@ -30,7 +30,7 @@ EPISODE_META_KEYS = ("camera", "scene", "env_config", "metrics")
 
 
 def load_episode(folder: str | Path):
-    """(meta, views [(rgb, depth, extrinsic, camera)], TSDF points, colours) of a saved episode folder."""
+    """(meta, views (a ViewSet), TSDF points, colours) of a saved episode folder."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ColmarError(f"{folder}: no such folder (write an episode there with `colmar rollout --save-episode "
@@ -49,24 +49,12 @@ def load_episode(folder: str | Path):
     except (ValueError, TypeError, KeyError) as error:
         raise ColmarError(f"{path}: unreadable episode metadata ({type(error).__name__}: {error}); "
                           f"write the episode again with `colmar rollout --save-episode`") from error
-    views = _load_views(folder / "views.npz", camera)
-    points, colors = _load_arrays(folder / "tsdf_points.npz", ("points", "colors"))
+    views = ViewSet.load(folder / "views.npz", camera)
+    points, colors = load_arrays(folder / "tsdf_points.npz", ("points", "colors"))
     return meta, views, points, colors
 
 
-def _load_views(path: Path, camera: PinholeCamera) -> list:
-    """[(rgb, depth, extrinsic, camera)] of a views.npz / test_views.npz."""
-    rgb, depth, extrinsics = _load_arrays(path, ("rgb", "depth", "extrinsics"))
-    if not len(rgb) == len(depth) == len(extrinsics) or len(rgb) == 0:
-        raise ColmarError(f"{path}: {len(rgb)} rgb, {len(depth)} depth and {len(extrinsics)} extrinsics; "
-                          f"they must match, and there must be at least one view")
-    if rgb.ndim != 4 or rgb.shape[1:3] != (camera.height, camera.width):
-        raise ColmarError(f"{path}: rgb of shape {rgb.shape}, but the episode's camera takes "
-                          f"(views, {camera.height}, {camera.width}, 3) images")
-    return [(rgb[i], depth[i], extrinsics[i], camera) for i in range(len(rgb))]
-
-
-def episode_test_views(folder: Path, meta: dict, camera: PinholeCamera) -> list:
+def episode_test_views(folder: Path, meta: dict, camera: PinholeCamera) -> ViewSet:
     """The scene's held-out test views saved with the episode (test_views.npz: an episode folder
     holds all its reconstruction needs, e.g. on a GPU machine without the scene mesh or Open3D),
     or, for an episode saved without them, rendered from its scene mesh, which must then be where
@@ -75,7 +63,7 @@ def episode_test_views(folder: Path, meta: dict, camera: PinholeCamera) -> list:
 
     path = folder / "test_views.npz"
     if path.is_file():
-        test = _load_views(path, camera)
+        test = ViewSet.load(path, camera)
         if len(test) != TEST_VIEW_COUNT:
             raise ColmarError(f"{path}: {len(test)} test views, expected {TEST_VIEW_COUNT}; delete the file to "
                               f"render them from the scene mesh")
@@ -90,32 +78,17 @@ def episode_test_views(folder: Path, meta: dict, camera: PinholeCamera) -> list:
     return render_test_views(scene, camera, supersample=meta.get("supersample", 1))
 
 
-def _load_arrays(path: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
-    try:
-        with np.load(path) as arrays:
-            missing = [key for key in keys if key not in arrays.files]
-            if missing:
-                raise ColmarError(f"{path}: no array {', '.join(missing)}; it needs the arrays {', '.join(keys)}")
-            return [arrays[key] for key in keys]
-    except (OSError, ValueError, zipfile.BadZipFile) as error:
-        # numpy's own text for a foreign file advises allow_pickle (an unsafe load): not passed on.
-        raise ColmarError(f"{path}: unreadable (corrupt, truncated or not an .npz archive: {type(error).__name__}); "
-                          f"it needs the arrays {', '.join(keys)}") from error
-
-
-def _comparison_tiles(renders: list[np.ndarray], views: list) -> np.ndarray:
+def _comparison_tiles(renders: list[np.ndarray], views: ViewSet) -> np.ndarray:
     """(V, H, (1 + R) * W, 3) uint8: ground truth | each of `renders` ((V, H, W, 3) floats in [0, 1])."""
-    return np.stack([np.concatenate([np.asarray(view[0]), *(np.rint(render[index] * 255).astype(np.uint8)
-                                                            for render in renders)], axis=1)
-                     for index, view in enumerate(views)])
+    return np.concatenate([views.rgb, *(np.rint(render * 255).astype(np.uint8) for render in renders)], axis=2)
 
 
-def _error_tiles(rendered: np.ndarray, views: list, unseen_surface: np.ndarray) -> np.ndarray:
+def _error_tiles(rendered: np.ndarray, views: ViewSet, unseen_surface: np.ndarray) -> np.ndarray:
     """(V, H, W, 3) uint8: each test view's mean absolute colour error on `error_colours`' scale, blue
     where the pixel shows a surface no episode view saw (the error no fit could avoid)."""
     from colmar.splat.figures import error_colours
 
-    truth = np.stack([np.asarray(view[0], np.float32) / 255.0 for view in views])
+    truth = views.rgb.astype(np.float32) / 255.0
     tiles = error_colours(np.abs(rendered - truth).mean(axis=-1))
     tiles[unseen_surface] = (0.0, 0.0, 1.0)
     return np.rint(tiles * 255).astype(np.uint8)
@@ -213,12 +186,12 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     started = time.perf_counter()
     config = fit_config(iterations, max_seconds, overrides)
     meta, views, points, colors = load_episode(episode)
-    if not len(points) and not any((view[1] > 0).any() for view in views):
+    if not len(points) and not (views.depth > 0).any():
         raise ColmarError(f"{episode}: the episode saw no surface (its TSDF cloud is empty and no view has a "
                           f"valid depth): nothing to fit")
     # What scoring needs, before the fit: a broken file, a moved mesh or missing LPIPS weights
     # stop the command before minutes of fitting.
-    test = episode_test_views(Path(episode), meta, views[0][3])
+    test = episode_test_views(Path(episode), meta, views.camera)
     lpips_model()
     masks = observed_masks(test, views)
     mesh_metrics, mesh_rgb = (tsdf_mesh_metrics(Path(episode), meta, test, masks) if score_tsdf_mesh
@@ -234,11 +207,11 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
         if progress is not None:
             progress(stats["iterations"], {"phase": "scoring"})
         metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
-        test_rgb = np.stack([view[0] for view in test])
-        classes = pixel_classes(np.stack([view[1] for view in test]), masks)
+        test_rgb = test.rgb
+        classes = pixel_classes(test.depth, masks)
         shares = error_shares(rendered, test_rgb, classes)
         train_psnr = episode_view_psnr(params, views, len(test), backend, config.eps2d)
-        nearest = nearest_episode_camera_m(test, views)
+        nearest = nearest_episode_camera_m(test.viewmats, views.viewmats)
         per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
         _save_test_figures(staging, _comparison_tiles([rendered], test),
                            _error_tiles(rendered, test, classes["unseen_surface"]), per_view,
@@ -263,27 +236,27 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     return result
 
 
-def episode_view_psnr(params, views: list, count: int, backend: str, eps2d: float) -> float:
+def episode_view_psnr(params, views: ViewSet, count: int, backend: str, eps2d: float) -> float:
     """PSNR of the fit at `count` evenly spaced episode views: the views it was fitted to. Beside the
     held-out PSNR it says whether the fit failed (both low) or the views do not pin the scene down
     (this high, held-out low: few camera positions, little parallax)."""
     from colmar.splat.fit import render_gaussians
     from colmar.splat.metrics import psnr
 
-    picked = [views[index] for index in np.linspace(0, len(views) - 1, min(count, len(views))).round().astype(int)]
-    rgb, _, _ = render_gaussians(params, np.stack([view[2] for view in picked]), picked[0][3], backend=backend,
-                                 eps2d=eps2d)
-    return psnr(rgb, np.stack([view[0] for view in picked]))
+    picked = views[np.linspace(0, len(views) - 1, min(count, len(views))).round().astype(int)]
+    rgb, _, _ = render_gaussians(params, picked.viewmats, picked.camera, backend=backend, eps2d=eps2d)
+    return psnr(rgb, picked.rgb)
 
 
-def nearest_episode_camera_m(test: list, views: list) -> np.ndarray:
-    """(test views,) distance in metres from each test camera to the nearest episode camera."""
-    episode_centers = np.stack([camera_center(view[2]) for view in views])
-    test_centers = np.stack([camera_center(view[2]) for view in test])
+def nearest_episode_camera_m(test_viewmats: np.ndarray, episode_viewmats: np.ndarray) -> np.ndarray:
+    """(T,) distance in metres from each test camera ((T, 4, 4) world-to-camera) to the nearest episode
+    camera ((V, 4, 4))."""
+    episode_centers = np.stack([camera_center(viewmat) for viewmat in episode_viewmats])
+    test_centers = np.stack([camera_center(viewmat) for viewmat in test_viewmats])
     return np.linalg.norm(test_centers[:, None] - episode_centers[None], axis=2).min(axis=1)
 
 
-def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -> tuple[dict, np.ndarray]:
+def tsdf_mesh_metrics(folder: Path, meta: dict, test: ViewSet, masks: np.ndarray) -> tuple[dict, np.ndarray]:
     """The team's own map as a reconstruction: the episode's fused TSDF mesh (tsdf_mesh.ply, vertex
     colours) rendered at the test views as they were rendered (same supersampling) and scored as a
     fit is; the 3DGS fit's PSNR over this one is what splatting adds to the map. Returns (metrics,
@@ -305,8 +278,7 @@ def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -
         vertex_colors = mesh.visual.vertex_colors
     except Exception as error:
         raise ColmarError(f"{path}: unreadable TSDF mesh ({type(error).__name__}: {error})") from None
-    camera = test[0][3]
-    extrinsics = np.stack([view[2] for view in test])
+    camera, extrinsics = test.camera, test.viewmats
     if len(mesh.faces):
         depth, rgb = MeshRenderer(mesh.vertices, mesh.faces, vertex_colors).render(
             camera, extrinsics, supersample=meta.get("supersample", 1))
@@ -314,8 +286,7 @@ def tsdf_mesh_metrics(folder: Path, meta: dict, test: list, masks: np.ndarray) -
         depth = np.zeros((len(test), camera.height, camera.width), np.float32)
         rgb = np.zeros(depth.shape + (3,), np.uint8)
     rendered = rgb.astype(np.float32) / 255.0
-    metrics = image_metrics(rendered, np.stack([view[0] for view in test]), depth,
-                            np.stack([view[1] for view in test]).astype(np.float32), masks)
+    metrics = image_metrics(rendered, test.rgb, depth, test.depth.astype(np.float32), masks)
     return {key: round(float(value), 4) for key, value in metrics.items()}, rendered
 
 

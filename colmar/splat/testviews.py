@@ -18,6 +18,7 @@ import numpy as np
 
 from colmar.errors import SceneError
 from colmar.geometry import PinholeCamera, backproject, extrinsic_matrices
+from colmar.splat.views import ViewSet
 
 # Per-view PSNR on one living-room fit spreads with a standard deviation of ~4.6 dB (13-33 dB:
 # a view low beside an unseen wall vs one of a well-seen wall), so the mean of 8 views has a
@@ -65,31 +66,29 @@ test_views.__test__ = False  # not a pytest test, whatever imports it
 
 
 def render_test_views(scene, camera: PinholeCamera, count: int = TEST_VIEW_COUNT, seed: int = TEST_VIEW_SEED,
-                      supersample: int = 1) -> list:
-    """GT views [(rgb uint8 HxWx3, depth float32 HxW, extrinsic 4x4, camera)] of `test_views`,
-    rendered as the episode's views were (`supersample`: see MeshRenderer.render)."""
+                      supersample: int = 1) -> ViewSet:
+    """The GT views of `test_views`, rendered as the episode's views were (`supersample`: see
+    MeshRenderer.render)."""
     extrinsics = test_views(scene, camera, count, seed)
     depth, rgb = scene.renderer.render(camera, extrinsics, supersample=supersample)
-    return [(rgb[i], depth[i], extrinsics[i], camera) for i in range(len(extrinsics))]
+    return ViewSet(rgb, depth, np.asarray(extrinsics, dtype=np.float64), camera)
 
 
-def observed_masks(views, episode_views, depth_tolerance: float = 0.05, min_tolerance: float = 0.02) -> np.ndarray:
+def observed_masks(views: ViewSet, episode_views: ViewSet, depth_tolerance: float = 0.05,
+                   min_tolerance: float = 0.02) -> np.ndarray:
     """(V, H, W) bool: GT pixels of `views` whose surface point some episode view saw.
 
-    A pixel's GT surface point counts as seen by an episode view (rgb, depth, extrinsic, camera)
-    when it projects inside that view, in front of it, onto a valid depth that agrees within
+    A pixel's GT surface point counts as seen by an episode view when it projects inside that view, in front of it, onto a valid depth that agrees within
     max(min_tolerance, depth_tolerance x depth) metres (the slack of one pixel on a surface seen
     at up to ~80 degrees). GT pixels without a surface (depth 0) are never observed.
     """
     masks = []
-    for _, depth, extrinsic, camera in views:
-        depth = np.asarray(depth)
+    for depth, extrinsic in zip(views.depth, views.viewmats):
         valid = depth > 0
-        points = backproject(depth, camera, np.asarray(extrinsic, dtype=np.float64))
+        points = backproject(depth, views.camera, extrinsic)
         seen = np.zeros(len(points), dtype=bool)
-        for _, seen_depth, seen_extrinsic, seen_camera in episode_views:
-            seen |= _seen_by(points, np.asarray(seen_depth), np.asarray(seen_extrinsic, dtype=np.float64),
-                             seen_camera, depth_tolerance, min_tolerance)
+        for seen_depth, seen_extrinsic in zip(episode_views.depth, episode_views.viewmats):
+            seen |= _seen_by(points, seen_depth, seen_extrinsic, episode_views.camera, depth_tolerance, min_tolerance)
         mask = np.zeros(depth.shape, dtype=bool)
         mask[valid] = seen
         masks.append(mask)

@@ -106,9 +106,8 @@ def load_episode(folder: Path, coverage_curve: list | None = None) -> Episode:
                               f"the episode again with `colmar rollout --save-episode`")
         steps, agents = arrays["step"].astype(int), arrays["agent"].astype(int)
     tsdf_mesh = folder / "tsdf_mesh.ply"
-    return Episode(label=str(meta["metrics"].get("method", folder.name)), camera=views[0][3],
-                   rgb=np.stack([view[0] for view in views]), depth=np.stack([view[1] for view in views]),
-                   extrinsics=np.stack([view[2] for view in views]), steps=steps, agents=agents,
+    return Episode(label=str(meta["metrics"].get("method", folder.name)), camera=views.camera,
+                   rgb=views.rgb, depth=views.depth, extrinsics=views.viewmats, steps=steps, agents=agents,
                    scene=SceneSource(**meta["scene"]), metrics=meta["metrics"],
                    tsdf_mesh=tsdf_mesh if tsdf_mesh.is_file() else None,
                    coverage_curve=coverage_curve or meta.get("coverage_curve"), floor_maps=_floor_maps(folder))
