@@ -103,10 +103,10 @@ def simulation_overview(scene_spec: str, out: Path) -> dict:
 
 def train_and_evaluate(out: Path, overrides: list[str]):
     """Local training; its evaluation hook queues the final checkpoint on the evaluation service, then waits."""
+    from colmar.app.train import make_evaluations, make_pool
     from colmar.config import load_config
     from colmar.errors import ColmarError
     from colmar.train.config import ExperimentConfig
-    from colmar.app.train import make_evaluations, make_pool
     from colmar.train.trainer import Trainer
 
     config = load_config(ExperimentConfig, DEMO_CONFIG, overrides)
