@@ -135,6 +135,24 @@ def test_ppo_loss_hand_computed():
     assert inputs["new_logprobs"].grad.tolist() == pytest.approx(expected)
 
 
+def test_decoupled_ppo_clips_around_the_proximal_policy_and_weights_by_the_behaviours():
+    """Async fragments: behaviour pi_b (old_logprobs), proximal pi_prox (the weights at the update's start)."""
+    inputs = loss_inputs()
+    # pi_prox = pi_b: the plain loss, exactly
+    plain, plain_stats = ppo_loss(**inputs, clip_coef=0.2, vf_coef=0.5, ent_coef=0.01, normalize_advantages=False)
+    same, same_stats = ppo_loss(**inputs, clip_coef=0.2, vf_coef=0.5, ent_coef=0.01, normalize_advantages=False,
+                                proximal_logprobs=inputs["old_logprobs"].clone())
+    assert same.item() == pytest.approx(plain.item()) and same_stats["behaviour_weight"].item() == pytest.approx(1.0)
+    # the current policy is the proximal one (the update's first step), the behaviour was log 2 less likely:
+    # nothing is clipped (ratio 1) and every term is weighted by pi_prox / pi_b = 2
+    new = torch.log(torch.tensor(RATIO))
+    _, stats = ppo_loss(new, new - math.log(2.0), torch.tensor(ADV), torch.zeros(6), torch.zeros(6), torch.zeros(6),
+                        clip_coef=0.2, vf_coef=0.5, ent_coef=0.0, normalize_advantages=False, proximal_logprobs=new)
+    assert stats["clip_fraction"].item() == 0.0 and stats["approx_kl"].item() == pytest.approx(0.0)
+    assert stats["behaviour_weight"].item() == pytest.approx(2.0)
+    assert stats["policy_loss"].item() == pytest.approx(2.0 * -np.mean(ADV))
+
+
 def test_ppo_loss_normalises_advantages_per_minibatch():
     # A = [1, 3]: mean 2, unbiased std sqrt(2) -> [-1/sqrt2, 1/sqrt2]; ratios 1.1, 0.9 inside the clip:
     # policy_loss = mean(1.1/sqrt2, -0.9/sqrt2) = 0.1/sqrt2.

@@ -151,11 +151,16 @@ def ppo_loss(
     old_values: Tensor | None = None,
     clip_vloss: bool = False,
     normalize_advantages: bool = True,
+    proximal_logprobs: Tensor | None = None,
 ) -> tuple[Tensor, dict[str, Tensor]]:
     """The PPO objective of one minibatch; every input is (M,). Returns (loss, detached stats).
 
     loss = policy_loss - ent_coef * entropy + vf_coef * value_loss, where
     - ratio = exp(new_logprobs - old_logprobs);
+    - with `proximal_logprobs` (the policy at the start of this update; decoupled PPO, Hilton et al. 2021,
+      for fragments collected by older weights): ratio = exp(new_logprobs - proximal_logprobs), so the clip
+      holds the step from the current policy, and each sample's term is weighted by the importance weight
+      exp(proximal_logprobs - old_logprobs) of that policy over the behaviour's (stats: behaviour_weight);
     - advantages are normalised per minibatch, (A - mean) / (std + 1e-8), std with Bessel's
       correction as in CleanRL (so a minibatch needs at least 2 samples), if `normalize_advantages`;
     - policy_loss = mean(max(-A * ratio, -A * clip(ratio, 1 - clip_coef, 1 + clip_coef)));
@@ -168,12 +173,14 @@ def ppo_loss(
     """
     shape = new_logprobs.shape
     for name, tensor in (("old_logprobs", old_logprobs), ("advantages", advantages), ("new_values", new_values),
-                         ("returns", returns), ("entropy", entropy), ("old_values", old_values)):
+                         ("returns", returns), ("entropy", entropy), ("old_values", old_values),
+                         ("proximal_logprobs", proximal_logprobs)):
         # (M, 1) against (M,) would broadcast to (M, M) and train on garbage without a word.
         if tensor is not None and tensor.shape != shape:
             raise ValueError(f"{name} has shape {tuple(tensor.shape)}, expected {tuple(shape)} like new_logprobs")
 
-    log_ratio = new_logprobs - old_logprobs
+    anchor = old_logprobs if proximal_logprobs is None else proximal_logprobs
+    log_ratio = new_logprobs - anchor
     ratio = log_ratio.exp()
     with torch.no_grad():
         approx_kl = ((ratio - 1) - log_ratio).mean()
@@ -181,7 +188,13 @@ def ppo_loss(
 
     if normalize_advantages:
         advantages = (advantages - advantages.mean()) / (advantages.std() + ADV_NORM_EPS)
-    policy_loss = torch.max(-advantages * ratio, -advantages * ratio.clamp(1 - clip_coef, 1 + clip_coef)).mean()
+    clipped = torch.max(-advantages * ratio, -advantages * ratio.clamp(1 - clip_coef, 1 + clip_coef))
+    extra = {}
+    if proximal_logprobs is not None:
+        behaviour_weight = (proximal_logprobs - old_logprobs).detach().exp()
+        clipped = behaviour_weight * clipped
+        extra["behaviour_weight"] = behaviour_weight.mean()
+    policy_loss = clipped.mean()
 
     value_error = (new_values - returns) ** 2
     if clip_vloss:
@@ -194,7 +207,7 @@ def ppo_loss(
     entropy_mean = entropy.mean()
     loss = policy_loss - ent_coef * entropy_mean + vf_coef * value_loss
     stats = {"policy_loss": policy_loss, "value_loss": value_loss, "entropy": entropy_mean,
-             "approx_kl": approx_kl, "clip_fraction": clip_fraction}
+             "approx_kl": approx_kl, "clip_fraction": clip_fraction, **extra}
     return loss, {key: value.detach() for key, value in stats.items()}
 
 
@@ -336,8 +349,12 @@ class Learner:
             return self.config.lr
         return self.config.lr * max(0.0, 1.0 - self.updates / self.total_updates)
 
-    def update(self, batch: RolloutBatch, distill_weight: float = 0.0) -> dict[str, float]:
+    def update(self, batch: RolloutBatch, distill_weight: float = 0.0, decoupled: bool = False) -> dict[str, float]:
         """`update_epochs` passes of shuffled minibatches over `batch`; returns stats averaged over minibatches.
+
+        `decoupled`: the batch may hold fragments of older weights (async mode); the clip is then taken
+        around the current policy, with an importance weight for the behaviour's (`ppo_loss`'s
+        proximal_logprobs, computed here once before the first step).
 
         With `batch.teacher_actions` the loss adds distill_weight * distillation_loss, and the stats add
         distill_loss and teacher_prob (the mean probability the policy gives the teacher's action).
@@ -355,6 +372,7 @@ class Learner:
             group["lr"] = lr
 
         self.model.train()
+        proximal = self._logprobs(batch) if decoupled else None
         before = self._snapshot()  # what a non-finite update falls back to
         history: list[dict[str, Tensor]] = []  # device tensors, read once at the end
         finite = True
@@ -371,7 +389,8 @@ class Learner:
                     new_logprobs, teacher_logprobs = both
                 loss, stats = ppo_loss(new_logprobs, mb.logprobs, mb.advantages, new_values, mb.returns, entropy,
                                        cfg.clip_coef, cfg.vf_coef, cfg.ent_coef, old_values=mb.values,
-                                       clip_vloss=cfg.clip_vloss, normalize_advantages=cfg.normalize_advantages)
+                                       clip_vloss=cfg.clip_vloss, normalize_advantages=cfg.normalize_advantages,
+                                       proximal_logprobs=None if proximal is None else proximal[idx].to(self.device))
                 if mb.teacher_actions is not None:
                     distill = distillation_loss(teacher_logprobs)
                     loss = loss + distill_weight * distill
@@ -407,6 +426,15 @@ class Learner:
         result["epochs"] = float(len(history) // cfg.num_minibatches)
         result["update_seconds"] = time.perf_counter() - start  # after the host sync above: honest on CUDA
         return result
+
+    @torch.no_grad()
+    def _logprobs(self, batch: RolloutBatch) -> Tensor:
+        """(M,) log-probabilities of the batch's actions under the current weights, on the CPU."""
+        parts = []
+        for idx in torch.tensor_split(torch.arange(len(batch)), self.config.num_minibatches):
+            mb = batch.minibatch(idx, self.device)
+            parts.append(self.model.evaluate(mb.obs, mb.actions)[0].cpu())
+        return torch.cat(parts)
 
     def _snapshot(self) -> dict[str, Any]:
         """Copies of the weights and the optimizer state, on their own devices."""

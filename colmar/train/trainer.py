@@ -256,7 +256,9 @@ class Trainer:
                               + (f" ({', '.join(failures)}; see the workers' logs)" if failures else
                                  f" ({stale} stale)"))
         distill_weight = self.config.teacher.weight_at(self.iteration)
-        stats = self.learner.update(batch_from_fragments(fresh, self.ppo), distill_weight)
+        # Async fragments may come from older weights: decoupled PPO clips around the current policy.
+        stats = self.learner.update(batch_from_fragments(fresh, self.ppo), distill_weight,
+                                    decoupled=self.config.train.mode == "async")
         if self.config.teacher.method != "none":
             stats["distill_weight"] = distill_weight
         lags = [version - f.policy_version for f in fresh]
