@@ -42,3 +42,9 @@ def test_the_walk_sees_function_local_imports(tmp_path):
     module = tmp_path / "m.py"
     module.write_text("def f():\n    import ray\n    from services.jobs import JobStore\n")
     assert imported_modules(module) == {"ray", "services.jobs"}
+
+
+def test_the_demo_finds_its_config_from_the_app_layer():
+    from colmar.app.demo import DEMO_CONFIG
+
+    assert DEMO_CONFIG == REPO / "configs" / "local.yaml" and DEMO_CONFIG.is_file()

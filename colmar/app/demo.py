@@ -20,7 +20,7 @@ import numpy as np
 from colmar import jsonout
 
 TURN_STEPS = 24  # 15-degree yaw steps: one full turn per waypoint
-DEMO_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "local.yaml"
+DEMO_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "local.yaml"
 
 
 def demo_trajectory(scene, waypoints: int, rng: np.random.Generator) -> np.ndarray:
