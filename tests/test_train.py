@@ -361,3 +361,11 @@ def test_a_teacher_that_is_the_hint_planner_reads_its_actions_from_the_hint():
     hints = fragment.observations["hint"]
     assert hints.shape[:2] == fragment.actions.shape and (hints.sum(-1) == 1).all()
     assert (fragment.teacher_actions == hints.argmax(-1)).all()
+
+
+def test_a_hint_run_logs_how_often_it_followed_the_planner(tmp_path):
+    rows = Trainer(ci_config("policy.hint=frontier", "policy.hint_init=20", "train.iterations=1"),
+                   tmp_path / "run").run(show_progress=False)
+    assert rows[0]["hint_follow_rate"] == 1.0  # a prior of 20 on the suggestion (e^-20): nothing else is sampled
+    plain = Trainer(ci_config("train.iterations=1"), tmp_path / "plain").run(show_progress=False)
+    assert "hint_follow_rate" not in plain[0]

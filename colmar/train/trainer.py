@@ -208,6 +208,9 @@ class Trainer:
             "collect_seconds": collect_seconds, "iteration_seconds": iteration_seconds,
             "fragments": len(fragments), "stale_fragments": stale, "time": time.time(),
         }
+        if "hint" in fragments[0].observations:  # policy.hint: how often the sampled action was the planner's
+            metrics["hint_follow_rate"] = float(np.mean(np.concatenate(
+                [(f.actions == f.observations["hint"].argmax(-1)).ravel() for f in fragments])))
         for fragment in fragments:
             metrics[f"worker_{fragment.worker_index}_env_steps_per_s"] = fragment.agent_steps / fragment.collect_seconds
         metrics.update({f"stage_ms/{name}": ms for name, ms in fragment_stage_ms(fragments).items()})
