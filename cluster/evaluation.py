@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import Callable
 
-import ray
-
 from cluster.session import connect
 from colmar.env import EnvConfig
 from colmar.eval.plan import Episode
@@ -16,11 +14,16 @@ def _episode_task(episode: Episode, base: EnvConfig) -> tuple[dict, list]:
     return run_one(episode, base)
 
 
-def ray_executor(workers: int) -> Callable:
+def ray_executor(workers: int) -> Callable | None:
     """An executor running each episode as a one-CPU Ray task on at most `workers` CPUs of a private Ray
-    (or of the Ray this process already joined); results in episode order."""
+    (or of the Ray this process already joined); results in episode order. None for 0 workers: the
+    episodes then run one after another in the caller's process, and Ray is never imported."""
+    if not workers:
+        return None
 
     def run(episodes: list[Episode], base: EnvConfig, done: Callable[[int, tuple], None]) -> list:
+        import ray
+
         was_running = ray.is_initialized()
         connect(None, workers, log_to_driver=False)
         try:

@@ -16,7 +16,7 @@ import time
 import ray
 from ray.exceptions import ActorDiedError, ActorUnavailableError, RayActorError
 
-from cluster.session import answers, connect
+from cluster.session import connect, connection_error
 from colmar.config import from_dict, to_dict
 from colmar.errors import ClusterLost
 from colmar.train.config import ExperimentConfig
@@ -68,7 +68,8 @@ class RayWorkerPool:
         process is attached to is no longer alive: a worker failure is then not one worker's, and no restart
         will come."""
         try:
-            alive = answers(self._gcs_address) and {node["NodeID"] for node in ray.nodes() if node["Alive"]}
+            alive = (connection_error(self._gcs_address) is None
+                     and {node["NodeID"] for node in ray.nodes() if node["Alive"]})
         except Exception:  # noqa: BLE001 - whatever Ray raises when asked through a dying head
             alive = False
         if not alive:

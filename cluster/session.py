@@ -34,11 +34,12 @@ def connect(address: str | None = None, num_cpus: float = 1, log_to_driver: bool
     return True
 
 
-def answers(address: str, timeout_s: float = 5.0) -> bool:
-    """Whether something accepts connections at a Ray address (HOST:PORT, or ray://HOST:PORT)."""
+def connection_error(address: str, timeout_s: float = 5.0) -> Exception | None:
+    """None when something accepts a TCP connection at a Ray address (HOST:PORT, or ray://HOST:PORT) within
+    `timeout_s`, else why not (an OSError, or a ValueError for a port that is not a number)."""
     host, _, port = address.removeprefix("ray://").rpartition(":")
     try:
         socket.create_connection((host, int(port)), timeout=timeout_s).close()
-    except (OSError, ValueError):
-        return False
-    return True
+    except (OSError, ValueError) as error:
+        return error
+    return None

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import socket
 import sys
 import time
 from pathlib import Path
@@ -31,11 +30,13 @@ def _check_reachable(address: str) -> None:
     host, sep, port = address.removeprefix("ray://").rpartition(":")
     if not sep or not port.isdigit():
         raise ColmarError(f"--address {address!r}: expected HOST:PORT (e.g. 127.0.0.1:6379)")
-    try:
-        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
-    except OSError as error:
-        raise ColmarError(f"no Ray cluster answers at {address} ({error.strerror or type(error).__name__} within "
-                          f"{CONNECT_TIMEOUT_S:.0f} s); {NO_CLUSTER_HINT}") from None
+    from cluster.session import connection_error
+
+    error = connection_error(address, CONNECT_TIMEOUT_S)
+    if error is not None:
+        reason = getattr(error, "strerror", None) or type(error).__name__
+        raise ColmarError(f"no Ray cluster answers at {address} ({reason} within {CONNECT_TIMEOUT_S:.0f} s); "
+                          f"{NO_CLUSTER_HINT}")
 
 
 def started_cluster_address() -> str | None:

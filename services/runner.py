@@ -118,6 +118,7 @@ def job_figures(job_dir: Path, reconstructions: dict[str, dict]) -> dict[str, Pa
 
 def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> dict:
     """Run `spec`, write its files under `job_dir` and its W&B run; return the result `show` prints."""
+    from cluster.evaluation import ray_executor
     from colmar.config import from_dict
     from colmar.env import EnvConfig
     from colmar.eval import run_evaluation
@@ -131,11 +132,8 @@ def run_job(job_id: str, spec: JobSpec, job_dir: str | Path, tracking: dict) -> 
     shutil.rmtree(job_dir, ignore_errors=True)
     job_dir.mkdir(parents=True)
     env_config = from_dict(EnvConfig, spec.env)
-    from cluster.evaluation import ray_executor
-
-    executor = ray_executor(spec.workers) if spec.workers else None  # else episode after episode, here
     evaluation = run_evaluation(spec.methods, spec.scenes, spec.agents, spec.budgets, spec.seeds, job_dir / "eval",
-                                executor=executor, config=env_config, show_progress=False)
+                                executor=ray_executor(spec.workers), config=env_config, show_progress=False)
     reconstructions = {method: reconstruct_method(spec, method, env_config, job_dir) for method in spec.reconstruct}
     tables = job_dir / "eval" / "tables.md"
     if reconstructions:

@@ -592,9 +592,8 @@ def _evaluate(args) -> int:
         raise ColmarError(f"--workers must be >= 0, got {args.workers}")
     from cluster.evaluation import ray_executor
 
-    executor = ray_executor(args.workers) if args.workers else None  # else episode after episode, here
     result = run_evaluation(args.methods, args.scenes, args.agents, args.budget, args.seeds, args.out,
-                            executor=executor, config=config, show_progress=not args.quiet,
+                            executor=ray_executor(args.workers), config=config, show_progress=not args.quiet,
                             figures=not args.no_figures)
     print(result["paths"]["tables.md"].read_text())
     print(f"wrote {args.out}: {', '.join(sorted(p.name for p in result['paths'].values()))}")

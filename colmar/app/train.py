@@ -139,12 +139,12 @@ def _supervised_train(args) -> None:
 
 
 def _report_ended_trainer(exitcode: int, run_dir: Path, address: str | None) -> int:
-    from cluster.session import answers
+    from cluster.session import connection_error
     from colmar.train.checkpoint import list_checkpoints
 
     how = f"killed by signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
-    cluster = f"; the Ray cluster at {address} does not answer: it went away" if address and not answers(address) \
-        else ""
+    lost = address and connection_error(address) is not None
+    cluster = f"; the Ray cluster at {address} does not answer: it went away" if lost else ""
     metrics = run_dir / "metrics.jsonl"
     done = len(metrics.read_text().splitlines()) if metrics.is_file() else 0
     saved = list_checkpoints(run_dir)

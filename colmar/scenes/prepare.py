@@ -21,11 +21,11 @@ def prepare_scene(source: SceneSource, env_config: EnvConfig) -> dict:
     """Build (or read from the disk cache) `source`'s derived artefacts for `env_config`; returns a summary."""
     from colmar.env.reconstruction import camera_of, scene_params_of
     from colmar.metrics import observable_mask
-    from colmar.scenes.spec import load_scene
+    from colmar.scenes.spec import build_scene
 
     started = time.perf_counter()
     # Built afresh, not taken from this process's in-memory scenes: every artefact then passes the disk cache.
-    scene = load_scene.__wrapped__(source, scene_params_of(env_config))
+    scene = build_scene(source, scene_params_of(env_config))
     observable = observable_mask(scene, camera_of(env_config))
     return {"scene": scene.name, "gt_samples": int(len(scene.gt_points)), "observable": int(observable.sum()),
             "flight_cells": int(scene.flight_mask.sum()), "seconds": time.perf_counter() - started}

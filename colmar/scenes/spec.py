@@ -144,9 +144,8 @@ def parse_one_scene(spec: str, command: str, up_axis: str | None = None, scale: 
     return sources[0]
 
 
-@lru_cache(maxsize=8)
-def load_scene(source: SceneSource, params: SceneParams = SceneParams()) -> Scene:
-    """Build (and keep the last few of) the scenes that sources name; assets are cached on disk too."""
+def build_scene(source: SceneSource, params: SceneParams = SceneParams()) -> Scene:
+    """Build the scene a source names, afresh; its derived assets are read from (or written to) the disk cache."""
     if source.kind == "procedural":
         mesh = procedural.generate_procedural_mesh(source.seed, n_rooms=source.rooms)
         return Scene(source.name, mesh, params)
@@ -155,3 +154,7 @@ def load_scene(source: SceneSource, params: SceneParams = SceneParams()) -> Scen
         return Scene(source.name, mesh, params, gt_points=loaders.gleam_gt_points(Path(source.path)))
     mesh = loaders.load_mesh_file(source.path, source.up_axis, source.scale)
     return Scene(source.name, mesh, params)
+
+
+# The last few scenes of this process, built once (`SceneSource.load`).
+load_scene = lru_cache(maxsize=8)(build_scene)

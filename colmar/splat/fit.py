@@ -285,8 +285,7 @@ def _fit_gaussians(views: ViewSet, init_points, init_colors, config: SplatFitCon
     device = fit_device(backend)
     params = init_params(init_points, init_colors, voxel=config.init_voxel, max_count=config.init_max,
                          sh_degree=config.sh_degree, init_opacity=config.init_opacity, seed=config.seed).to(device)
-    extrinsics = views.viewmats
-    scene_scale = config.scene_scale or _scene_scale(extrinsics, np.asarray(init_points).reshape(-1, 3))
+    scene_scale = config.scene_scale or _scene_scale(views.viewmats, np.asarray(init_points).reshape(-1, 3))
     optimizers = _optimizers(params, config, scene_scale)
     means_decay = torch.optim.lr_scheduler.ExponentialLR(
         optimizers["means"], gamma=config.lr_means_final_factor ** (1.0 / max(1, config.iterations)))

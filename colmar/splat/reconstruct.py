@@ -207,12 +207,11 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
         if progress is not None:
             progress(stats["iterations"], {"phase": "scoring"})
         metrics, rendered = evaluate_views(params, test, masks, backend=backend, eps2d=config.eps2d)
-        test_rgb = test.rgb
         classes = pixel_classes(test.depth, masks)
-        shares = error_shares(rendered, test_rgb, classes)
+        shares = error_shares(rendered, test.rgb, classes)
         train_psnr = episode_view_psnr(params, views, len(test), backend, config.eps2d)
         nearest = nearest_episode_camera_m(test.viewmats, views.viewmats)
-        per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test_rgb)]
+        per_view = [round(float(value), 2) for value in psnr_per_image(rendered, test.rgb)]
         _save_test_figures(staging, _comparison_tiles([rendered], test),
                            _error_tiles(rendered, test, classes["unseen_surface"]), per_view,
                            _comparison_tiles([mesh_rgb, rendered], test) if mesh_metrics is not None else None)

@@ -20,9 +20,9 @@ def run_train_benchmark(args) -> int:
 
     from colmar.app.bench.common import limit_threads
     from colmar.app.bench.rollout import env_only_rate
+    from colmar.app.train import make_pool, prepare_training_scenes
     from colmar.config import load_config
     from colmar.train.config import ExperimentConfig
-    from colmar.app.train import make_pool, prepare_training_scenes
     from colmar.train.trainer import Trainer
 
     if args.iterations <= WARMUP_ITERATIONS:
@@ -72,9 +72,9 @@ def rllib_rate(config, iterations: int) -> float:
                           f"`make test-rllib` builds (.venv-rllib)") from None
     import ray
 
-    from cluster import session as ray_session
+    from cluster.session import connect
 
-    ray_session.connect(num_cpus=max(1, config.train.workers) * config.train.worker_cpus + 1)
+    connect(num_cpus=max(1, config.train.workers) * config.train.worker_cpus + 1)
     try:
         algo = ppo_config(config).build_algo()
         marks = []
