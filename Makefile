@@ -7,7 +7,7 @@ export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 export WANDB_MODE ?= offline
 export WANDB_SILENT := true
 
-.PHONY: setup demo test test-slow test-rllib smoke bench gpu-bundle gpu-check clean
+.PHONY: setup demo test test-slow test-rllib smoke bench tables gpu-bundle gpu-check clean
 
 setup:
 	@COLMAR_VENV=$(VENV) bash deploy/bootstrap.sh
@@ -32,6 +32,10 @@ smoke: setup
 
 bench: setup
 	$(PY) -m colmar bench sensing
+
+# The paper's tables (configs/tables.yaml) from the checkpoints kept in the repository: no training, no GPU.
+tables: setup
+	$(PY) -m colmar tables --out runs/tables --workers 2 $(ARGS)
 
 # The CUDA paths (gsplat, the GPU learner) on a machine with an NVIDIA GPU; gpu-bundle packs what
 # a bare GPU machine with torch needs to run deploy/gpu_check.sh (see its header).

@@ -70,3 +70,15 @@ def box_room(size=(6.0, 5.0, 3.0), center=(0.0, 0.0, 1.5), obstacle: bool = Fals
         block.visual.vertex_colors = [120, 120, 120, 255]
         parts.append(block)
     return trimesh.util.concatenate(parts)
+
+
+def tiny_checkpoint(run_dir: Path, *overrides: str) -> Path:
+    """A checkpoint after one PPO update of configs/ci.yaml (32x32 depth and map): seconds to make."""
+    from colmar.config import load_config
+    from colmar.train.config import ExperimentConfig
+    from colmar.train.trainer import Trainer
+
+    config = load_config(ExperimentConfig, Path(__file__).resolve().parents[1] / "configs" / "ci.yaml",
+                         ["train.iterations=1", "train.checkpoint_every=1", "tracking.wandb_mode=disabled", *overrides])
+    Trainer(config, run_dir).run(show_progress=False)
+    return run_dir / "checkpoints" / "ckpt_000001.pt"

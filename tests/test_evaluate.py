@@ -15,7 +15,7 @@ from colmar.eval import parse_seeds, plan_episodes
 from colmar.eval.statistics import summary_columns
 from colmar.scenes.spec import parse_scene_specs
 from colmar.train.config import ExperimentConfig
-from colmar.train.trainer import Trainer
+from conftest import tiny_checkpoint
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -198,14 +198,6 @@ def test_scaling_and_budget_tables_for_several_team_sizes_and_budgets(tmp_path):
     for agents in (1, 2):
         assert f"### N = {agents}\n\n| method | T = 3 | T = 6 |\n|---|---|---|\n| random | " in budgets
     assert scaling.count("| greedy | ") == 2 and budgets.count("| greedy | ") == 2
-
-
-def tiny_checkpoint(run_dir: Path, *overrides: str) -> Path:
-    config = load_config(ExperimentConfig, CONFIGS / "ci.yaml", ["train.iterations=1", "train.checkpoint_every=1",
-                                                                  "tracking.wandb_mode=disabled", *overrides])
-    trainer = Trainer(config, run_dir)
-    trainer.run(show_progress=False)
-    return run_dir / "checkpoints" / "ckpt_000001.pt"
 
 
 def test_two_methods_with_one_output_name_are_rejected(tmp_path):

@@ -32,6 +32,7 @@ examples:
   colmar train --resume runs/20261213-101500
   colmar evaluate --methods random,greedy,frontier,ckpt:runs/x/checkpoints/ckpt_000100.pt@colmar \\
       --scenes procedural-eval:4 --agents 1,2,4 --budget 100 --seeds 3 --out eval-out
+  colmar tables --out runs/tables --workers 2          (the paper's tables from kept checkpoints)
   colmar service start --dir eval-service                (on a `ray start --head` cluster)
   colmar service submit --methods frontier --scenes procedural-eval:2 --reconstruct --wait
   colmar bench env --scene ../shared/scenes/living-room.ply --up-axis y --json
@@ -232,6 +233,22 @@ def build_parser() -> argparse.ArgumentParser:
     _add_overwrite_flag(evaluate, "an evaluation in --out (its figures included)")
     evaluate.add_argument("overrides", nargs="*", metavar="key.path=value")
     evaluate.set_defaults(handler=_evaluate)
+
+    tables = commands.add_parser(
+        "tables", help="every table of the paper (main, transfer, cooperation, ablations) from kept checkpoints",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Evaluates each table of a preset (methods, scenes, N, T, seeds; the kept checkpoints as "
+                    "ckpt:PATH@label) into OUT/<table>/, as `colmar evaluate` would, and writes OUT/tables.md: "
+                    "every table, 95 %% bootstrap intervals (rliable), and one line per paper claim saying whether "
+                    "it holds. No training, no GPU. Run again, it reuses finished tables and resumes a cut one.",
+        epilog="examples:\n  colmar tables --out runs/tables --workers 2\n"
+               "  colmar tables --preset my-tables.yaml --out runs/my-tables")
+    tables.add_argument("--preset", default=None, help="tables preset YAML (default: configs/tables.yaml, the paper's)")
+    tables.add_argument("--out", required=True, help="output folder (resumed if it holds an earlier run)")
+    tables.add_argument("--workers", type=int, default=0,
+                        help="0 runs in this process; K > 0 runs episodes as Ray tasks on K CPUs")
+    tables.add_argument("--quiet", action="store_true", help="no progress bar")
+    tables.set_defaults(handler=_tables)
 
     env_bench = bench_commands.add_parser("env", help="agent-steps/s and the ratio to a plain-Open3D floor")
     _add_scene_flags(env_bench)
@@ -597,6 +614,17 @@ def _evaluate(args) -> int:
                             figures=not args.no_figures)
     print(result["paths"]["tables.md"].read_text())
     print(f"wrote {args.out}: {', '.join(sorted(p.name for p in result['paths'].values()))}")
+    return 0
+
+
+def _tables(args) -> int:
+    from colmar.app.tables import DEFAULT_PRESET, run_tables
+
+    if args.workers < 0:
+        raise ColmarError(f"--workers must be >= 0, got {args.workers}")
+    path = run_tables(args.preset or DEFAULT_PRESET, args.out, args.workers, show_progress=not args.quiet)
+    print(path.read_text())
+    print(f"wrote {path}")
     return 0
 
 

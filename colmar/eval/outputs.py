@@ -10,6 +10,7 @@ from typing import Sequence
 
 from colmar import jsonout
 from colmar.eval.figures import plot_curves
+from colmar.eval.intervals import interval_estimates
 from colmar.eval.plan import Episode, episode_key
 from colmar.eval.report import tables_markdown
 from colmar.eval.statistics import summarise, summary_columns
@@ -27,7 +28,7 @@ def write_outputs(out: Path, rows: list[dict], curves: list[dict], methods: Sequ
         writer = csv.DictWriter(handle, fieldnames=summary_columns())
         writer.writeheader()
         writer.writerows(summary)
-    paths["tables.md"].write_text(tables_markdown(summary, protocol))
+    paths["tables.md"].write_text(tables_markdown(summary, protocol, interval_estimates(rows, methods)))
     paths["protocol.json"].write_text(jsonout.dumps(protocol, indent=2) + "\n")
     written = []
     if figures:

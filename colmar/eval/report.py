@@ -1,5 +1,7 @@
 """The tables of an evaluation (tables.md): the main comparison per N x T; coverage per N and per T when
-several were run; cooperative vs non-cooperative, reward and input ablations when the checkpoints differ."""
+several were run; cooperative vs non-cooperative, reward and input ablations when the checkpoints differ. Each
+N x T also gets coverage's 95 % bootstrap intervals (`colmar.eval.intervals`), and each factor table a line per
+variant saying whether its interval separates from the full model's."""
 
 from __future__ import annotations
 
@@ -7,6 +9,7 @@ import json
 from typing import Callable, Sequence
 
 from colmar.baselines import REFERENCE_METHODS, is_learned, method_label
+from colmar.eval.intervals import interval_text, separation
 
 
 # (row key, table header) of the main comparison table.
@@ -87,7 +90,30 @@ def _sweep_tables(summary: list[dict], swept: str, fixed: str) -> list[str]:
     return lines
 
 
-def _factor_tables(summary: list[dict], methods_info: dict, field: str, header: str, full: str) -> list[str]:
+SEPARATION_WORDS = {"better": "higher/better: the intervals separate", "worse": "lower/worse: the intervals separate",
+                    "overlap": "no difference shown: the intervals overlap"}
+
+
+def _interval_table(estimates: list[dict]) -> list[str]:
+    rows = [[e["label"], interval_text(e), interval_text(e, "iqm"), str(e["episodes"])] for e in estimates]
+    return ["Coverage % with 95 % bootstrap intervals (rliable: seeds resampled within each scene, scenes "
+            "resampled too); IQM is the interquartile mean.", "",
+            *markdown_table(["method", "mean [95 % CI]", "IQM [95 % CI]", "episodes"], rows)]
+
+
+def _separation_lines(estimates: list[dict], field_of: dict, full_method: str | None) -> list[str]:
+    """One line per variant: its coverage interval against the full model's."""
+    by_method = {e["method"]: e for e in estimates}
+    if full_method not in by_method:
+        return []
+    full = by_method[full_method]
+    return [f"- {field_of[m]} ({by_method[m]['label']}) vs {field_of[full_method]} ({full['label']}), coverage %: "
+            f"{interval_text(by_method[m])} vs {interval_text(full)}; "
+            f"{SEPARATION_WORDS[separation(by_method[m], full)]}" for m in by_method if m != full_method] + [""]
+
+
+def _factor_tables(summary: list[dict], methods_info: dict, field: str, header: str, full: str,
+                   intervals: list[dict]) -> list[str]:
     """The main metrics of the checkpoints that differ from the full model in `field` only; empty if none do."""
     others_full = {f: value for _, f, _, value in FACTOR_TABLES if f != field}
     chosen = [m for m, info in methods_info.items()
@@ -102,10 +128,15 @@ def _factor_tables(summary: list[dict], methods_info: dict, field: str, header: 
                          key=lambda e: rank[e["method"]])
         rows = _metric_rows(entries, lambda e: [methods_info[e["method"]][field]])
         lines += [f"### N = {agents}, T = {budget}", "", *markdown_table(_metric_header([header]), rows)]
+        estimates = [e for e in intervals if e["method"] in rank and (e["agents"], e["budget"]) == (agents, budget)]
+        full_method = next((m for m in chosen if methods_info[m][field] == full), None)
+        lines += _separation_lines(sorted(estimates, key=lambda e: rank[e["method"]]),
+                                   {m: methods_info[m][field] for m in chosen}, full_method)
     return lines
 
 
-def tables_markdown(summary: list[dict], protocol: dict) -> str:
+def tables_markdown(summary: list[dict], protocol: dict, intervals: list[dict] = ()) -> str:
+    """`intervals`: coverage's `interval_estimates`; without them the tables have no interval lines."""
     scenes = protocol["scenes"]
     lines = ["# Evaluation", "",
              f"Scenes `{protocol['scene_spec']}` ({len(scenes)}: {', '.join(scenes)}), seeds {protocol['seeds']}; "
@@ -117,6 +148,9 @@ def tables_markdown(summary: list[dict], protocol: dict) -> str:
             if entries:
                 lines += [f"## N = {agents}, T = {budget}", "", *markdown_table(_metric_header(),
                                                                                 _metric_rows(entries))]
+                estimates = [e for e in intervals if e["agents"] == agents and e["budget"] == budget]
+                if estimates:
+                    lines += _interval_table(estimates)
     if len(protocol["agents"]) > 1:
         lines += ["## Scaling with N", "", "Coverage % ↑ per team size N.", "",
                   *_sweep_tables(summary, "agents", "budget")]
@@ -124,7 +158,7 @@ def tables_markdown(summary: list[dict], protocol: dict) -> str:
         lines += ["## Budget sweep", "", "Coverage % ↑ per budget T (steps per agent).", "",
                   *_sweep_tables(summary, "budget", "agents")]
     for title, field, header, full in FACTOR_TABLES:
-        factor_lines = _factor_tables(summary, protocol["methods_info"], field, header, full)
+        factor_lines = _factor_tables(summary, protocol["methods_info"], field, header, full, list(intervals))
         if factor_lines:
             lines += [f"## {title}", "", "Checkpoints trained as the full model (cooperative, full reward, all "
                       "spatial inputs) except in the first column. A non-cooperative policy was trained with one "

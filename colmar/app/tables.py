@@ -1,0 +1,119 @@
+"""`colmar tables` (what `make tables` runs): every table of a preset, by default the paper's
+(configs/tables.yaml), evaluated from checkpoints kept in the repository, no training.
+
+Each table is one `colmar evaluate` run into OUT/<name>/ (locally or on Ray workers). OUT/tables.md gathers
+them under their titles, with one line per paper claim (holds / does not hold / inconclusive, by 95 %
+bootstrap intervals), and OUT/figures/ holds each table's interval plot. Run again, it resumes: a table
+whose folder was evaluated from the same spec and the same checkpoint files is reused, an interrupted
+one continues from its journal. A code change is not detected; delete the folder to re-run a table.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+from colmar import jsonout
+from colmar.baselines import is_learned
+from colmar.eval.intervals import interval_estimates
+from colmar.eval.outputs import method_file_digest
+from colmar.eval.plan import parse_seeds, plan_episodes, parse_scenes
+from colmar.eval.preset import TableSpec, claim_line, load_preset
+
+DEFAULT_PRESET = Path(__file__).resolve().parents[2] / "configs" / "tables.yaml"
+STAMP_NAME = "table.json"
+
+
+def _stamp(table: TableSpec) -> dict:
+    """What a finished table was evaluated from: its spec and the content of its policy files."""
+    return json.loads(jsonout.dumps({"spec": asdict(table), "method_files": {
+        method: method_file_digest(method) for method in table.methods if is_learned(method)}}))
+
+
+def equivalent_command(table: TableSpec, folder: Path) -> str:
+    return (f"colmar evaluate --methods {','.join(table.methods)} --scenes {table.scenes} "
+            f"--agents {','.join(map(str, table.agents))} --budget {','.join(map(str, table.budgets))} "
+            f"--seeds {table.seeds} --out {folder}" + "".join(f" {text}" for text in table.overrides))
+
+
+def _demoted(tables_md: str) -> list[str]:
+    """A table folder's tables.md without its title, every heading one level down."""
+    lines = tables_md.splitlines()[1:]
+    return [f"#{line}" if line.startswith("#") else line for line in lines]
+
+
+def plot_intervals(rows: list[dict], methods: list[str], path_stem: Path) -> list[Path]:
+    """Coverage's mean and IQM with 95 % intervals per method, one figure per N x T (rliable's plot)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from rliable import plot_utils
+
+    written = []
+    estimates = interval_estimates(rows, methods)
+    for agents, budget in sorted({(e["agents"], e["budget"]) for e in estimates}):
+        chosen = [e for e in estimates if (e["agents"], e["budget"]) == (agents, budget)]
+        points = {e["label"]: np.array([e["mean"], e["iqm"]]) for e in chosen}
+        intervals = {e["label"]: np.array([[e["mean_low"], e["iqm_low"]], [e["mean_high"], e["iqm_high"]]])
+                     for e in chosen}
+        figure, _ = plot_utils.plot_interval_estimates(points, intervals, ["mean", "IQM"],
+                                                       algorithms=[e["label"] for e in chosen],
+                                                       xlabel=f"coverage % (N = {agents}, T = {budget})",
+                                                       xlabel_y_coordinate=-1.0 / len(chosen), row_height=0.5)  # label below the ticks
+        path = path_stem.with_name(f"{path_stem.name}_N{agents}_T{budget}.png")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        figure.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(figure)
+        written.append(path)
+    return written
+
+
+def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_progress: bool = True) -> Path:
+    """Evaluate every table of the preset into `out` (resuming what is there) and write out/tables.md."""
+    from cluster.evaluation import ray_executor
+    from colmar.config import load_config
+    from colmar.env import EnvConfig
+    from colmar.eval import run_evaluation
+
+    preset = load_preset(preset_path)
+    out = Path(out)
+    configs = {table.name: load_config(EnvConfig, None, table.overrides) for table in preset.tables}
+    executor = ray_executor(workers)
+    rows_of: dict[str, list[dict]] = {}
+    sections: list[str] = []
+    for index, table in enumerate(preset.tables, start=1):
+        folder = out / table.name
+        stamp_path = folder / STAMP_NAME
+        stamp = _stamp(table)
+        episodes = len(plan_episodes(table.methods, parse_scenes(table.scenes), table.agents, table.budgets,
+                                     parse_seeds(table.seeds)))
+        if stamp_path.is_file() and json.loads(stamp_path.read_text()) == stamp:
+            print(f"table {index}/{len(preset.tables)} {table.name}: evaluated before from the same spec and "
+                  f"policy files; reusing {folder}", file=sys.stderr, flush=True)
+        else:
+            print(f"table {index}/{len(preset.tables)} {table.name}: {episodes} episodes into {folder}",
+                  file=sys.stderr, flush=True)
+            stamp_path.unlink(missing_ok=True)
+            run_evaluation(table.methods, table.scenes, table.agents, table.budgets, table.seeds, folder,
+                           executor=executor, config=configs[table.name], show_progress=show_progress)
+            stamp_path.write_text(jsonout.dumps(stamp, indent=2) + "\n")
+        rows_of[table.name] = [json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines()]
+        figures = plot_intervals(rows_of[table.name], table.methods, out / "figures" / table.name)
+        sections += [f"## {table.title or table.name}", "", *([table.note, ""] if table.note else []),
+                     f"`{equivalent_command(table, folder)}`", "",
+                     *(f"![{path.stem}](figures/{path.name})" for path in figures), "",
+                     *_demoted((folder / "tables.md").read_text()), ""]
+    claims = [claim_line(claim, rows_of[claim.table]) for claim in preset.claims]
+    lines = ["# Tables", "",
+             f"Re-created by `colmar tables --preset {preset_path} --out {out}` from kept checkpoints (no training). "
+             "Mean ± standard error over scenes × seeds; 95 % intervals by stratified bootstrap (rliable). "
+             "A difference counts only where the intervals separate.", ""]
+    if claims:
+        lines += ["## The paper's claims", "", *claims, ""]
+    path = out / "tables.md"
+    path.write_text("\n".join(lines + sections))
+    return path

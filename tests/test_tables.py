@@ -1,0 +1,113 @@
+"""`colmar tables`: every table of a preset from kept checkpoints, with bootstrap intervals and one verdict line
+per claim; a finished table is reused, a changed one re-run; a bad preset is one line and nothing written."""
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from colmar.app.cli import main
+from colmar.eval.intervals import interval_estimates, separation
+from colmar.eval.preset import load_preset
+from conftest import one_line_error, tiny_checkpoint
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ["sensor.width=32", "sensor.height=32", "observation.map_size=32", "observation.ego_extent=4.0"]
+
+
+def rows(method: str, values: list[list[float]], metric: str = "coverage") -> list[dict]:
+    """Rows of a [seeds, scenes] score grid."""
+    return [{"method": method, "scene": f"s{scene}", "seed": seed, "agents": 2, "budget": 10, metric: value}
+            for seed, per_scene in enumerate(values) for scene, value in enumerate(per_scene)]
+
+
+def test_intervals_separate_only_when_the_scores_do():
+    low, high = rows("low", [[40, 42, 41], [39, 43, 40]]), rows("high", [[60, 61, 62], [59, 63, 60]])
+    near = rows("near", [[41, 42, 40], [40, 43, 41]])
+    estimates = {e["method"]: e for e in interval_estimates(low + high + near, ["low", "high", "near"])}
+    assert estimates["low"]["mean_low"] <= estimates["low"]["mean"] <= estimates["low"]["mean_high"]
+    assert estimates["low"]["mean"] == pytest.approx(40.833, abs=1e-3) and estimates["low"]["episodes"] == 6
+    assert separation(estimates["high"], estimates["low"]) == "better"
+    assert separation(estimates["low"], estimates["high"]) == "worse"
+    assert separation(estimates["near"], estimates["low"]) == "overlap"
+    # lower is better for collisions: the higher rate is the worse one
+    few = rows("few", [[0.0, 0.01], [0.0, 0.0]], "collision_rate")
+    many = rows("many", [[0.3, 0.4], [0.35, 0.3]], "collision_rate")
+    by = {e["method"]: e for e in interval_estimates(few + many, ["few", "many"], "collision_rate")}
+    assert separation(by["many"], by["few"]) == "worse"
+    one = {e["method"]: e for e in interval_estimates(rows("a", [[10.0]]) + rows("b", [[90.0]]), ["a", "b"])}
+    assert separation(one["b"], one["a"]) == "overlap"  # one episode each: no interval, no difference shown
+
+
+def test_the_paper_preset_names_files_that_are_kept():
+    preset = load_preset(ROOT / "configs" / "tables.yaml")
+    assert [t.name for t in preset.tables] == ["main", "transfer", "cooperation"]
+    for table in preset.tables:
+        for method in table.methods:
+            if method.startswith("ckpt:"):
+                assert (ROOT / method[5:].rpartition("@")[0]).is_file(), method
+    assert {c.table for c in preset.claims} == {"main", "transfer", "cooperation"}
+
+
+def write_preset(path: Path, ours: Path, single: Path, seeds: int = 2) -> Path:
+    preset = {"tables": [{"name": "small", "title": "A small table", "note": "two tiny checkpoints",
+                          "methods": ["random", f"ckpt:{ours}@ours", f"ckpt:{single}@single"],
+                          "scenes": "procedural:3:rooms=1", "agents": [2], "budgets": [3], "seeds": seeds,
+                          "overrides": SMALL}],
+              "claims": [{"table": "small", "claim": "ours beats random", "paper": "80 vs 50 %",
+                          "better": f"ckpt:{ours}@ours", "worse": "random", "budget": 3}]}
+    path.write_text(yaml.safe_dump(preset))
+    return path
+
+
+def test_tables_end_to_end_from_two_tiny_checkpoints(tmp_path, capsys):
+    ours, single = tiny_checkpoint(tmp_path / "full"), tiny_checkpoint(tmp_path / "noncoop", "env.num_agents=1")
+    preset, out = write_preset(tmp_path / "preset.yaml", ours, single), tmp_path / "tables"
+    assert main(["tables", "--preset", str(preset), "--out", str(out), "--quiet"]) == 0
+    tables = (out / "tables.md").read_text()
+    claims = tables[tables.index("## The paper's claims"):tables.index("## A small table")]
+    assert "- **ours beats random** (paper: 80 vs 50 %): here (small, N = 2, T = 3, coverage) ours " in claims
+    assert any(f"**{verdict}**" in claims for verdict in ("holds", "does not hold", "inconclusive"))
+    small = tables[tables.index("## A small table"):]
+    assert "two tiny checkpoints" in small and f"`colmar evaluate --methods random,ckpt:{ours}@ours" in small
+    assert "### N = 2, T = 3" in small and "| random | " in small  # the table folder's headings, one level down
+    assert "| method | mean [95 % CI] | IQM [95 % CI] | episodes |" in small
+    cooperation = small[small.index("### Cooperative vs non-cooperative"):]
+    assert cooperation.index("| cooperative | ours |") < cooperation.index("| non-cooperative | single |")
+    assert "- non-cooperative (single) vs cooperative (ours), coverage %: " in cooperation
+    assert "![small_N2_T3](figures/small_N2_T3.png)" in small and (out / "figures" / "small_N2_T3.png").is_file()
+    results = (out / "small" / "results.jsonl").read_text()
+    assert len(results.splitlines()) == 3 * 2
+
+    capsys.readouterr()
+    assert main(["tables", "--preset", str(preset), "--out", str(out), "--quiet"]) == 0
+    assert "table 1/1 small: evaluated before from the same spec and policy files; reusing" in capsys.readouterr().err
+    assert (out / "tables.md").read_text() == tables
+
+    write_preset(preset, ours, single, seeds=1)  # a changed table is evaluated again
+    assert main(["tables", "--preset", str(preset), "--out", str(out), "--quiet"]) == 0
+    assert "table 1/1 small: 3 episodes into" in capsys.readouterr().err
+    assert len((out / "small" / "results.jsonl").read_text().splitlines()) == 3
+    assert json.loads((out / "small" / "table.json").read_text())["spec"]["seeds"] == 1
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"tables": [{"name": "a", "methods": ["random"], "sedes": 2}]}, "tables[0].sedes: unknown key; did you mean"),
+    ({"tables": [{"name": "a", "methods": ["randm"]}]}, "tables[0] (a): "),
+    ({"tables": [{"name": "a b", "methods": ["random"]}]}, "tables[0].name: 'a b' must be letters"),
+    ({"tables": [{"name": "a", "methods": ["random"]}], "claims": [{"table": "b", "better": "random",
+                                                                    "worse": "random"}]},
+     "claims[0].table: 'b' is not a table of this preset (a)"),
+    ({"tables": [{"name": "a", "methods": ["random"]}], "claims": [{"table": "a", "better": "greedy",
+                                                                    "worse": "random"}]},
+     "claims[0].better: 'greedy' is not a method of table 'a'"),
+])
+def test_a_bad_preset_is_one_line_naming_the_file_and_key(tmp_path, capsys, change, message):
+    preset = tmp_path / "preset.yaml"
+    preset.write_text(yaml.safe_dump(change))
+    out = tmp_path / "tables"
+    assert main(["tables", "--preset", str(preset), "--out", str(out)]) == 2
+    error = one_line_error(capsys)
+    assert str(preset) in error and message in error, error
+    assert not out.exists()
