@@ -149,6 +149,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow  # 1.5 min: a real `ray start --head` and a job; the two-node test covers the cluster in CI
 def test_ray_start_head_and_job_submit_succeeds(tmp_path):
     port, dashboard = _free_port(), _free_port()
     ray_bin = shutil.which("ray", path=ENV["PATH"])

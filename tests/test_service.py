@@ -124,6 +124,7 @@ for k in range(10):
 """
 
 
+@pytest.mark.slow  # 1.7 min of load; one kill of a busy service is tested in CI (the test above)
 def test_jobs_from_three_submitters_end_exactly_once_through_three_service_kills(local_cluster, tmp_path):
     """Issue 19 A.6: 3 processes submit 10 jobs each at once while the service process is SIGKILLed 3 times
     mid-job; every job ends done exactly once, in one row and one folder, and none is lost."""

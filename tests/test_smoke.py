@@ -19,6 +19,7 @@ ENV = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "WANDB_MODE": "of
 
 
 @pytest.mark.smoke
+@pytest.mark.slow  # 2 min; `make smoke` and `make test-slow` run it, `make demo` does the same job at demo size
 def test_train_then_evaluation_job_with_reconstruction(tmp_path):
     run_dir = tmp_path / "run"
     done = subprocess.run(
