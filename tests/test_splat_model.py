@@ -168,6 +168,20 @@ def test_ssim_identity_and_depth_l1():
     assert M.depth_l1_cm(pred, gt) == pytest.approx(5.0, abs=1e-4)
 
 
+def test_the_fits_ssim_loss_is_torchmetrics_ssim_over_the_pixels_whose_window_fits():
+    """The loss's separable SSIM (3x faster than torchmetrics' 2-D kernel, run every iteration) is the
+    reported metric's SSIM, restricted to the pixels whose 11x11 window lies inside the image."""
+    from torchmetrics.functional.image import structural_similarity_index_measure
+
+    from colmar.splat.fit import mean_ssim
+
+    generator = torch.Generator().manual_seed(0)
+    target = torch.rand(2, 3, 40, 48, generator=generator)
+    rendered = (target + 0.1 * torch.randn(target.shape, generator=generator)).clamp(0, 1)
+    _, full = structural_similarity_index_measure(rendered, target, data_range=1.0, return_full_image=True)
+    assert float(mean_ssim(rendered, target)) == pytest.approx(float(full[..., 5:-5, 5:-5].mean()), abs=1e-5)
+
+
 def test_lpips_identity_and_range():
     rng = np.random.default_rng(2)
     image = rng.uniform(0, 1, (3, 48, 64, 3)).astype(np.float32)

@@ -206,6 +206,8 @@ class Trainer:
             **stats,
             "env_steps_per_s": steps / collect_seconds if collect_seconds > 0 else 0.0,
             "collect_seconds": collect_seconds, "iteration_seconds": iteration_seconds,
+            # beyond the slowest worker's own collection: broadcast, scheduling, transfer
+            "wait_seconds": max(0.0, collect_seconds - max(f.collect_seconds for f in fragments)),
             "fragments": len(fragments), "stale_fragments": stale, "time": time.time(),
         }
         if "hint" in fragments[0].observations:  # policy.hint: how often the sampled action was the planner's
@@ -246,7 +248,9 @@ class Trainer:
                 f"{', '.join(nonfinite)} and were undone; the last finite checkpoint is "
                 f"{saved[-1] if saved else 'none (no checkpoint written yet)'}")
 
-    def _iterate(self) -> dict:
+    def iterate(self) -> dict:
+        """One PPO iteration: broadcast the weights, collect, update. Returns its metrics row (what
+        metrics.jsonl logs; `colmar bench rollout` times the same iterations)."""
         started = time.perf_counter()
         version = self.learner.updates
         self.pool.broadcast(self.learner.get_weights(), version)
@@ -301,7 +305,7 @@ class Trainer:
             with progress_bar(*columns, show=show_progress, transient=False) as progress:
                 task = progress.add_task("train", total=total, completed=self.iteration, status="collecting...")
                 while self.iteration < total:
-                    metrics = self._iterate()
+                    metrics = self.iterate()
                     with open(self.run_dir / "metrics.jsonl", "a") as handle:
                         handle.write(jsonout.dumps(metrics) + "\n")
                     tracker.log(metrics, step=self.iteration)

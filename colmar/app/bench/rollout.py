@@ -9,7 +9,6 @@ from __future__ import annotations
 import re
 import time
 from dataclasses import replace
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -64,6 +63,9 @@ def env_only_rate(config, agent_steps: int, seed: int = 12345) -> dict[str, floa
 
 
 def run_rollout_benchmark(args) -> int:
+    import tempfile
+    from pathlib import Path
+
     import ray
     import torch
 
@@ -71,20 +73,18 @@ def run_rollout_benchmark(args) -> int:
     from cluster.session import connect
     from colmar.app.bench.common import limit_threads
     from colmar.config import load_config
-    from colmar.rl import Learner
     from colmar.scenes.prepare import prepare_scenes
     from colmar.scenes.spec import parse_scene_specs
-    from colmar.stages import fragment_stage_ms
     from colmar.train.config import ExperimentConfig
-    from colmar.train.rollouts import build_policy
-    from colmar.train.trainer import batch_from_fragments
+    from colmar.train.trainer import Trainer
 
     if args.iterations <= WARMUP_ITERATIONS:
         raise ColmarError(f"--iterations {args.iterations}: the first {WARMUP_ITERATIONS} are warm-up, "
                           f"measure at least {WARMUP_ITERATIONS + 1}")
+    # The learner's update is timed on one thread; the run folder is thrown away.
     overrides = [f"ppo.rollout_steps={args.steps}", f"train.slots_per_worker={args.slots}",
-                 f"env.num_agents={args.agents}", "env.budget=64", "scenes.train=procedural-train:4", *args.overrides]
-    torch.set_num_threads(1)  # the learner's update is timed on one thread, as before
+                 f"env.num_agents={args.agents}", "env.budget=64", "scenes.train=procedural-train:4",
+                 "train.learner_threads=1", "tracking.wandb_mode=disabled", *args.overrides]
     base_config = load_config(ExperimentConfig, None, overrides)
     prepare_scenes(parse_scene_specs(base_config.scenes.train), base_config.env, workers=max(args.workers))
     connect(args.address, max(args.workers))
@@ -92,31 +92,26 @@ def run_rollout_benchmark(args) -> int:
     update_seconds = []
     for count in args.workers:
         config = load_config(ExperimentConfig, None, [*overrides, f"train.workers={count}"])
-        ppo = config.ppo
-        learner = Learner(build_policy(config), ppo, "cpu", seed=0)
         pool = RayWorkerPool(config)
-        collect_times, steps, measured, waits = [], 0, [], []
-        for iteration in range(1, args.iterations + 1):
-            pool.broadcast(learner.get_weights(), learner.updates)
-            started = time.perf_counter()
-            collection = pool.collect(ppo.rollout_steps)
-            elapsed = time.perf_counter() - started
-            stats = learner.update(batch_from_fragments(collection.fragments, ppo))
-            if iteration > WARMUP_ITERATIONS:
-                collect_times.append(elapsed)
-                steps += sum(f.agent_steps for f in collection.fragments)
-                update_seconds.append(stats["update_seconds"])
-                # Only what fragment_stage_ms reads: the fragments themselves (observations) are let go.
-                measured += [SimpleNamespace(agent_steps=f.agent_steps, collect_seconds=f.collect_seconds,
-                                             stage_seconds=f.stage_seconds) for f in collection.fragments]
-                # What the trainer waits beyond the slowest worker's own collection: scheduling, transfer.
-                waits.append(elapsed - max(f.collect_seconds for f in collection.fragments))
-            del collection
-            if count == max(args.workers) and iteration in (5, args.iterations):
-                memory[iteration] = object_store_mb()
-        results[count] = steps / sum(collect_times)
-        stages[count] = fragment_stage_ms(measured)
-        transfer_ms[count] = 1000.0 * sum(waits) / steps * count  # per agent-step of one worker
+        collect_seconds, steps, stage_rows, wait_seconds = [], 0, [], []
+        with tempfile.TemporaryDirectory(prefix="colmar-bench-") as run_dir:
+            # The trainer's own iteration (broadcast, collect, update), without its logging or checkpoints.
+            trainer = Trainer(config, Path(run_dir) / "run", pool=pool)
+            for iteration in range(1, args.iterations + 1):
+                before = trainer.env_steps
+                row = trainer.iterate()
+                if iteration > WARMUP_ITERATIONS:
+                    collect_seconds.append(row["collect_seconds"])
+                    steps += trainer.env_steps - before
+                    update_seconds.append(row["update_seconds"])
+                    stage_rows.append({k[len("stage_ms/"):]: v for k, v in row.items() if k.startswith("stage_ms/")})
+                    wait_seconds.append(row["wait_seconds"])
+                if count == max(args.workers) and iteration in (5, args.iterations):
+                    memory[iteration] = object_store_mb()
+        results[count] = steps / sum(collect_seconds)
+        # Every measured iteration has the same agent-steps: the mean of per-iteration ms is the overall ms.
+        stages[count] = {name: float(np.mean([r[name] for r in stage_rows])) for name in stage_rows[0]}
+        transfer_ms[count] = 1000.0 * sum(wait_seconds) / steps * count  # per agent-step of one worker
         pool.close()
     ray.shutdown()
     # The env alone on one core, as many agent-steps as one worker collected (so as many resets).
