@@ -182,6 +182,26 @@ def test_the_fits_ssim_loss_is_torchmetrics_ssim_over_the_pixels_whose_window_fi
     assert float(mean_ssim(rendered, target)) == pytest.approx(float(full[..., 5:-5, 5:-5].mean()), abs=1e-5)
 
 
+def test_the_gaussian_budget_grows_with_the_observed_surface():
+    """Issue 22: a 4-room scene's budget is its area's share more than a 1-room scene's, within the caps."""
+    from colmar.scenes.spec import build_scene, parse_scene_spec
+    from colmar.splat.fit import SplatFitConfig, gaussian_budget, observed_area_m2
+
+    config = SplatFitConfig()
+    plane = np.random.default_rng(0).uniform(0, 1, (200_000, 3)) * [3.0, 2.0, 0.0]  # 6 m^2, densely sampled
+    assert observed_area_m2(plane) == pytest.approx(6.0, rel=0.02)
+    areas = {rooms: observed_area_m2(build_scene(parse_scene_spec(f"procedural:3:rooms={rooms}")[0]).gt_points)
+             for rooms in (1, 4)}
+    pixels = 200 * 128 * 96
+    budgets = {rooms: gaussian_budget(area, pixels, 1000, config) for rooms, area in areas.items()}
+    assert areas[4] > 2.5 * areas[1]
+    assert budgets[4] / budgets[1] == pytest.approx(areas[4] / areas[1], rel=0.01)
+    assert budgets[1] == int(config.gaussians_per_m2 * areas[1])
+    assert gaussian_budget(1e6, pixels, 1000, config) == config.max_gaussians  # the hard cap bounds memory
+    assert gaussian_budget(1e6, 1000, 10, config) == 500  # no more Gaussians than the pixels can supervise
+    assert gaussian_budget(0.01, pixels, 1000, config) == 1000  # never below the initial cloud
+
+
 def test_lpips_identity_and_range():
     rng = np.random.default_rng(2)
     image = rng.uniform(0, 1, (3, 48, 64, 3)).astype(np.float32)

@@ -52,9 +52,14 @@ class SplatFitConfig:
     # depth supervision keeps the Gaussians on the surfaces, which is what held-out views
     # need (0.2 -> 1.0: +0.3 dB on held-out views)
     depth_weight: float = option(1.0, "weight of the expected depth's L1 (m) on valid GT pixels", low=0.0)
-    max_gaussians: int = option(40_000, "hard cap on the Gaussian count", low=1)
+    # The budget follows the surface the episode saw: 315 per m^2 gives the shared living room (127 m^2
+    # seen by a frontier episode, N = 2, T = 100) the 40k its defaults were tuned with; a larger scene gets
+    # proportionally more.
+    gaussians_per_m2: float = option(315.0, "Gaussian budget per m^2 of observed surface (the initial "
+                                            "cloud's area, counted in 10 cm cells)", low=1e-3)
+    max_gaussians: int = option(200_000, "hard cap on the Gaussian count: bounds memory and time", low=1)
     init_voxel: float = option(0.1, "voxel (m) the initial cloud is downsampled to (0: none)", low=0.0)
-    init_max: int = option(25_000, "at most this many initial Gaussians (seeded subsample)", low=1)
+    init_max: int = option(100_000, "at most this many initial Gaussians (seeded subsample)", low=1)
     init_opacity: float = option(0.5, "initial opacity", low=0.001, high=0.999)
     # diffuse (vertex-coloured) scenes: view-dependent bands only fit noise, and cost time
     sh_degree: int = option(0, "spherical-harmonics degree of the colours", low=0, high=3)
@@ -93,8 +98,9 @@ class SplatFitConfig:
     grow_grad2d: float | None = option(None, "image-plane gradient that grows a Gaussian (None: by resolution)",
                                        low=0.0)
     prune_opa: float = option(0.005, "prune Gaussians below this opacity", low=0.0, high=1.0)
-    # Gaussian budget: at most max_gaussians and at most (training pixels) / pixels_per_gaussian
-    # (never below the initial count); above it the lowest-opacity Gaussians are removed.
+    # Gaussian budget: gaussians_per_m2 x the observed area, at most max_gaussians and at most (training
+    # pixels) / pixels_per_gaussian (never below the initial count); above it the lowest-opacity Gaussians
+    # are removed.
     pixels_per_gaussian: float = option(2.0, "training pixels per Gaussian of the budget", low=1e-3)
     log_every: int = option(50, "steps between progress reports", low=1)
 
@@ -244,6 +250,26 @@ def _optimizers(params, config: SplatFitConfig, scene_scale: float) -> dict[str,
             for name in params}
 
 
+AREA_CELL_M = 0.1  # surface area is counted in cells of this size: one cell per 0.01 m^2 of a surface
+
+
+def observed_area_m2(points: np.ndarray) -> float:  # points [M, 3] (m)
+    """Area of the surface a cloud samples: its occupied 10 cm cells, 0.01 m^2 each (a dense sample of a
+    plane of A m^2 occupies about A / 0.01 cells)."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if not len(points):
+        return 0.0
+    cells = np.unique(np.floor(points / AREA_CELL_M).astype(np.int64), axis=0)
+    return float(len(cells)) * AREA_CELL_M ** 2
+
+
+def gaussian_budget(area_m2: float, pixels: int, initial: int, config: SplatFitConfig) -> int:
+    """The most Gaussians a fit keeps: config.gaussians_per_m2 per m^2 of observed surface, at most
+    max_gaussians and pixels / pixels_per_gaussian, never fewer than the initial ones."""
+    by_area = int(config.gaussians_per_m2 * area_m2)
+    return max(initial, min(config.max_gaussians, int(pixels / config.pixels_per_gaussian), by_area))
+
+
 def _cap_gaussians(params, optimizers, strategy_state, cap: int) -> int:
     """Remove the lowest-opacity Gaussians above `cap`; returns how many were removed."""
     from gsplat.strategy.ops import remove
@@ -307,10 +333,10 @@ def _fit_gaussians(views: ViewSet, init_points, init_colors, config: SplatFitCon
         strategy.check_sanity(params, optimizers)
         state = strategy.initialize_state(scene_scale=scene_scale)
 
-    pixels = gt_depth.numel()
-    budget = max(len(params["means"]), min(config.max_gaussians, int(pixels / config.pixels_per_gaussian)))
+    area = observed_area_m2(init_points)
+    budget = gaussian_budget(area, gt_depth.numel(), len(params["means"]), config)
     stats = {"initial_gaussians": len(params["means"]), "scene_scale": scene_scale, "views": len(views),
-             "gaussian_budget": budget, "width": width, "height": height, "backend": backend,
+             "observed_area_m2": round(area, 2), "gaussian_budget": budget, "width": width, "height": height, "backend": backend,
              "device": str(device), "losses": [], "capped": 0}
     batch = min(config.batch_size, len(views))
     start = time.perf_counter()
