@@ -182,6 +182,14 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
     assert result["train_psnr"] > result["psnr"] + 1
     nearest = metrics["nearest_view_m_per_test_view"]
     assert len(nearest) == 32 and min(nearest) > 0 and abs(np.mean(nearest) - result["nearest_view_m"]) < 1e-3
+    # PSNR stratified by that distance: every test view in one band, each band its views' mean
+    bands = result["psnr_by_nearest_view"]
+    assert sum(band["views"] for band in bands.values()) == 32
+    for name, band in bands.items():
+        low, high = (float(name[3:-2]), np.inf) if name.startswith(">=") else map(float, name[:-2].split("-"))
+        inside = [p for p, d in zip(per_view, nearest) if low <= d < high]
+        assert band == {"psnr": pytest.approx(np.mean(inside), abs=0.01), "views": len(inside)}
+    assert result["observed_area_m2"] > 0 and result["gaussians"] <= result["gaussian_budget"]
     # A finished fit is not replaced by mistake; --overwrite replaces it (and so does a re-saved episode)
     assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "5"]) == 2
     assert f"--out {out}: already holds a result (metrics.json); pass --overwrite" in capsys.readouterr().err

@@ -669,6 +669,9 @@ def _reconstruct(args) -> int:
         print(jsonout.dumps(result))
     else:
         for key, value in result.items():
+            if key == "psnr_by_nearest_view":  # {band: {psnr, views}}
+                value = ", ".join(f"{band}: {entry['psnr']:.1f} dB ({entry['views']} views)"
+                                  for band, entry in value.items())
             print(f"{key:>16}  {value}")
         print(f"results in {args.out}: gaussians.ply (standard 3DGS layout), test_views.png (ground truth | "
               f"render), test_errors.png (error: red to yellow; blue: surfaces no episode view saw), "

@@ -220,7 +220,9 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
         result = {**{key: round(float(value), 4) for key, value in metrics.items()},
                   "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
                   "train_psnr": round(train_psnr, 4), "nearest_view_m": round(float(nearest.mean()), 3),
-                  "gaussians": int(len(params["means"])), "views": len(views), "test_views": len(test),
+                  "psnr_by_nearest_view": psnr_by_distance_band(per_view, nearest),
+                  "gaussians": int(len(params["means"])), "gaussian_budget": stats["gaussian_budget"],
+                  "observed_area_m2": stats["observed_area_m2"], "views": len(views), "test_views": len(test),
                   "iterations": stats["iterations"], "episode_coverage": meta["metrics"].get("coverage"),
                   "scene": meta["metrics"].get("scene"), "seconds": round(time.perf_counter() - started, 1)}
         if mesh_metrics is not None:
@@ -245,6 +247,22 @@ def episode_view_psnr(params, views: ViewSet, count: int, backend: str, eps2d: f
     picked = views[np.linspace(0, len(views) - 1, min(count, len(views))).round().astype(int)]
     rgb, _, _ = render_gaussians(params, picked.viewmats, picked.camera, backend=backend, eps2d=eps2d)
     return psnr(rgb, picked.rgb)
+
+
+DISTANCE_BANDS_M = (0.0, 0.5, 1.0, 2.0, float("inf"))
+
+
+def psnr_by_distance_band(per_view_psnr, nearest_m) -> dict[str, dict]:
+    """Held-out PSNR stratified by the test camera's distance to the nearest episode camera:
+    {"0-0.5 m": {"psnr": mean dB, "views": count}, ...}; a band without test views is left out."""
+    psnr, nearest = np.asarray(per_view_psnr, dtype=np.float64), np.asarray(nearest_m, dtype=np.float64)
+    bands = {}
+    for low, high in zip(DISTANCE_BANDS_M[:-1], DISTANCE_BANDS_M[1:]):
+        inside = (nearest >= low) & (nearest < high) & np.isfinite(psnr)
+        if inside.any():
+            name = f"{low:g}-{high:g} m" if np.isfinite(high) else f">= {low:g} m"
+            bands[name] = {"psnr": round(float(psnr[inside].mean()), 2), "views": int(inside.sum())}
+    return bands
 
 
 def nearest_episode_camera_m(test_viewmats: np.ndarray, episode_viewmats: np.ndarray) -> np.ndarray:
