@@ -102,6 +102,12 @@ def test_tables_end_to_end_from_two_tiny_checkpoints(tmp_path, capsys):
     ({"tables": [{"name": "a", "methods": ["random"]}], "claims": [{"table": "a", "better": "greedy",
                                                                     "worse": "random"}]},
      "claims[0].better: 'greedy' is not a method of table 'a'"),
+    ({"tables": [{"name": "a", "methods": ["random"], "overrides": ["sensor.widht=32"]}]},
+     "tables[0] (a): override sensor.widht=32: sensor.widht: unknown key; did you mean 'sensor.width'?"),
+    ({"tables": [{"name": "a", "methods": ["random", "ckpt:missing.pt@x"]}]}, "tables[0] (a): "),
+    ({"tables": [{"name": "a", "methods": ["random"]}], "claims": [{"table": "a", "better": "random",
+                                                                    "worse": "random"}]},
+     "claims[0]: better and worse are the same method 'random'"),
 ])
 def test_a_bad_preset_is_one_line_naming_the_file_and_key(tmp_path, capsys, change, message):
     preset = tmp_path / "preset.yaml"

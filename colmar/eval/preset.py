@@ -10,7 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from colmar.config import load_config, option, parse_override
+from colmar.config import load_config, option
+from colmar.env import EnvConfig
 from colmar.errors import ColmarError, ConfigError
 from colmar.eval.intervals import HIGHER_IS_BETTER, interval_estimates, interval_text, separation
 from colmar.eval.plan import parse_agents, parse_budgets, parse_methods, parse_scenes
@@ -67,8 +68,7 @@ def load_preset(path: str | Path) -> TablesPreset:
             parse_scenes(table.scenes)
             parse_agents(table.agents)
             parse_budgets(table.budgets)
-            for text in table.overrides:
-                parse_override(text)
+            load_config(EnvConfig, None, table.overrides)
         except ColmarError as error:
             raise ConfigError(f"{where} ({table.name}): {error}") from None
     by_name = {table.name: table for table in preset.tables}
@@ -78,6 +78,8 @@ def load_preset(path: str | Path) -> TablesPreset:
         if table is None:
             raise ConfigError(f"{where}.table: {claim.table!r} is not a table of this preset "
                               f"({', '.join(by_name)})", key="table")
+        if claim.better == claim.worse:
+            raise ConfigError(f"{where}: better and worse are the same method {claim.better!r}", key="worse")
         for key in ("better", "worse"):
             if getattr(claim, key) not in table.methods:
                 raise ConfigError(f"{where}.{key}: {getattr(claim, key)!r} is not a method of table {table.name!r}",
