@@ -92,7 +92,8 @@ class KillDuringCollection(RayWorkerPool):
         return super().collect(steps)
 
 
-@pytest.mark.parametrize("method", ["ray.kill", "os._exit"])
+# ray.kill takes the same path as a crash once Ray reports it: the slow marker keeps CI to the crash
+@pytest.mark.parametrize("method", [pytest.param("ray.kill", marks=pytest.mark.slow), "os._exit"])
 def test_killed_worker_is_logged_dropped_and_comes_back(local_ray, tmp_path, method):
     config = ci_config("train.iterations=7", "ppo.rollout_steps=48", "env.budget=48")
     Trainer(config, tmp_path / "run", pool=KillDuringCollection(config, method)).run(show_progress=False)
@@ -257,7 +258,8 @@ def test_ctrl_c_stops_a_ray_training_promptly_with_one_line(tmp_path):
     print(json.dumps({"fault": "ctrl-c", "exit_s": round(seconds, 1)}))
 
 
-@pytest.mark.parametrize("lag", [1, 0])
+# lag 0 (what was collected during an update is dropped and collected again) runs under the slow marker
+@pytest.mark.parametrize("lag", [1, pytest.param(0, marks=pytest.mark.slow)])
 def test_async_mode_bounds_the_policy_lag_and_counts_dropped_fragments(local_ray, tmp_path, lag):
     config = ci_config("train.mode=async", f"train.max_policy_lag={lag}", "train.iterations=4")
     Trainer(config, tmp_path / "run", pool=RayWorkerPool(config)).run(show_progress=False)
