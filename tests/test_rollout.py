@@ -190,6 +190,7 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
         inside = [p for p, d in zip(per_view, nearest) if low <= d < high]
         assert band == {"psnr": pytest.approx(np.mean(inside), abs=0.01), "views": len(inside)}
     assert result["observed_area_m2"] > 0 and result["gaussians"] <= result["gaussian_budget"]
+    assert np.isfinite(result["psnr_surface"])  # the pixels with a surface within the sensor range
     # A finished fit is not replaced by mistake; --overwrite replaces it (and so does a re-saved episode)
     assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "5"]) == 2
     assert f"--out {out}: already holds a result (metrics.json); pass --overwrite" in capsys.readouterr().err

@@ -182,6 +182,22 @@ def test_the_fits_ssim_loss_is_torchmetrics_ssim_over_the_pixels_whose_window_fi
     assert float(mean_ssim(rendered, target)) == pytest.approx(float(full[..., 5:-5, 5:-5].mean()), abs=1e-5)
 
 
+def test_the_surface_only_colour_loss_ignores_pixels_without_depth():
+    """rgb_loss_pixels=surface: a view's pixels with no depth within range (black) neither count in the L1
+    nor at the SSIM window centres."""
+    from colmar.splat.fit import mean_ssim
+
+    generator = torch.Generator().manual_seed(1)
+    target = torch.rand(1, 3, 32, 40, generator=generator)
+    rendered = target.clone()
+    rendered[..., :, 30:] = torch.rand(1, 3, 32, 10, generator=generator)  # wrong only where nothing was hit
+    surface = torch.zeros(1, 32, 40, dtype=torch.bool)
+    surface[:, :, :20] = True
+    assert float(mean_ssim(rendered, target, surface)) == pytest.approx(1.0, abs=1e-6)
+    assert float(mean_ssim(rendered, target)) < 0.95
+    assert float(mean_ssim(rendered, target, torch.zeros_like(surface))) == 0.0  # nothing to score: no signal
+
+
 def test_the_gaussian_budget_grows_with_the_observed_surface():
     """Issue 22: a 4-room scene's budget is its area's share more than a 1-room scene's, within the caps."""
     from colmar.scenes.spec import build_scene, parse_scene_spec
@@ -386,6 +402,15 @@ def test_tiny_fit_improves_held_out_psnr(room_scene):
     b, _ = fit_gaussians(train, points, colors, short, backend="cpu")
     assert stats_a["gaussians"] > stats_a["initial_gaussians"]
     assert all(torch.equal(a[key], b[key]) for key in a)
+    # Views whose right third read black with no depth, as beyond the sensor range: the surface-only loss
+    # ignores those pixels, the default loss fits them (the same steps give other Gaussians).
+    blind = ViewSet(train.rgb.copy(), train.depth.copy(), train.viewmats, train.camera)
+    blind.rgb[:, :, 2 * train.camera.width // 3:] = 0
+    blind.depth[:, :, 2 * train.camera.width // 3:] = 0
+    every, _ = fit_gaussians(blind, points, colors, replace(short, densify=False), backend="cpu")
+    surface, _ = fit_gaussians(blind, points, colors, replace(short, densify=False, rgb_loss_pixels="surface"),
+                               backend="cpu")
+    assert not torch.equal(every["sh0"], surface["sh0"])
 
 
 @pytest.mark.slow

@@ -102,6 +102,10 @@ class SplatFitConfig:
     # pixels) / pixels_per_gaussian (never below the initial count); above it the lowest-opacity Gaussians
     # are removed.
     pixels_per_gaussian: float = option(2.0, "training pixels per Gaussian of the budget", low=1e-3)
+    # A view reads black where nothing lies within the sensor range: a surface one view sees at 9 m and
+    # another at 3 m would be taught to vanish and to show at once. "surface" leaves those pixels free.
+    rgb_loss_pixels: str = option("all", "pixels of the colour loss: all, or surface (those with a depth "
+                                         "within the sensor range)", choices=("all", "surface"))
     log_every: int = option(50, "steps between progress reports", low=1)
 
     def resolved(self) -> dict:
@@ -201,8 +205,9 @@ def _gaussian_window(size: int = 11, sigma: float = 1.5) -> torch.Tensor:
 _WINDOW = _gaussian_window()
 
 
-def mean_ssim(img1: torch.Tensor, img2: torch.Tensor) -> torch.Tensor:
-    """Differentiable SSIM of NCHW images in [0,1] (11x11 Gaussian window, sigma 1.5, valid padding), mean.
+def mean_ssim(img1: torch.Tensor, img2: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+    """Differentiable SSIM of NCHW images in [0,1] (11x11 Gaussian window, sigma 1.5, valid padding), mean
+    (over the window centres where `mask`, (N,H,W) bool, holds, if given).
     The reported metric is torchmetrics' (`colmar.splat.metrics.ssim`); this loss is the same SSIM over the
     pixels whose window fits, as two 1-D convolutions: 3x faster, and it runs every iteration."""
     channels = img1.shape[1]
@@ -224,7 +229,11 @@ def mean_ssim(img1: torch.Tensor, img2: torch.Tensor) -> torch.Tensor:
     sigma2 = blur(img2 * img2) - mu2 ** 2
     sigma12 = blur(img1 * img2) - mu1 * mu2
     ssim_map = ((2 * mu1 * mu2 + c1) * (2 * sigma12 + c2)) / ((mu1 ** 2 + mu2 ** 2 + c1) * (sigma1 + sigma2 + c2))
-    return ssim_map.mean()
+    if mask is None:
+        return ssim_map.mean()
+    pad = (size - 1) // 2
+    inside = mask[:, pad:mask.shape[1] - pad, pad:mask.shape[2] - pad].unsqueeze(1).expand_as(ssim_map)
+    return (ssim_map * inside).sum() / inside.sum().clamp(min=1)
 
 
 # ---------------------------------------------------------------------------- fitting
@@ -353,8 +362,12 @@ def _fit_gaussians(views: ViewSet, init_points, init_colors, config: SplatFitCon
             strategy.step_pre_backward(params, optimizers, state, step, info)
         rgb = colors[..., :3]
         target = gt_rgb[ids]
-        l1 = (rgb - target).abs().mean()
-        ssim_value = mean_ssim(rgb.permute(0, 3, 1, 2), target.permute(0, 3, 1, 2))
+        surface = gt_depth[ids] > 0 if config.rgb_loss_pixels == "surface" else None
+        if surface is None:
+            l1 = (rgb - target).abs().mean()
+        else:
+            l1 = (rgb - target).abs().mean(dim=-1)[surface].sum() / surface.sum().clamp(min=1)
+        ssim_value = mean_ssim(rgb.permute(0, 3, 1, 2), target.permute(0, 3, 1, 2), surface)
         loss = (1 - config.ssim_lambda) * l1 + config.ssim_lambda * (1 - ssim_value)
         depth_l1 = torch.zeros((), device=device)
         if config.depth_weight > 0:

@@ -180,7 +180,7 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
     from colmar.splat.export import save_ply
     from colmar.splat.figures import plot_psnr_by_distance
     from colmar.splat.fit import evaluate_views, fit_gaussians
-    from colmar.splat.metrics import error_shares, lpips_model, pixel_classes, psnr_per_image
+    from colmar.splat.metrics import error_shares, lpips_model, pixel_classes, psnr, psnr_per_image
     from colmar.splat.testviews import observed_masks
 
     started = time.perf_counter()
@@ -217,6 +217,8 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
                            _comparison_tiles([mesh_rgb, rendered], test) if mesh_metrics is not None else None)
         if mesh_metrics is None:  # an earlier fit's in this folder (--overwrite) would show another fit
             (out / "test_views_tsdf_mesh.png").unlink(missing_ok=True)
+        # Pixels with no surface within the sensor range (beyond it, openings) read black in the test views.
+        metrics["psnr_surface"] = psnr(rendered, test.rgb, ~classes["no_surface"])
         result = {**{key: round(float(value), 4) for key, value in metrics.items()},
                   "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
                   "train_psnr": round(train_psnr, 4), "nearest_view_m": round(float(nearest.mean()), 3),
