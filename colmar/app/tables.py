@@ -19,7 +19,7 @@ from colmar import jsonout
 from colmar.baselines import is_learned
 from colmar.eval.intervals import interval_estimates
 from colmar.eval.outputs import method_file_digest
-from colmar.eval.plan import parse_seeds, plan_episodes, parse_scenes
+from colmar.eval.plan import parse_scenes, parse_seeds, plan_episodes
 from colmar.eval.preset import TableSpec, claim_line, load_preset
 
 DEFAULT_PRESET = Path(__file__).resolve().parents[2] / "configs" / "tables.yaml"
@@ -60,10 +60,11 @@ def plot_intervals(rows: list[dict], methods: list[str], path_stem: Path) -> lis
         points = {e["label"]: np.array([e["mean"], e["iqm"]]) for e in chosen}
         intervals = {e["label"]: np.array([[e["mean_low"], e["iqm_low"]], [e["mean_high"], e["iqm_high"]]])
                      for e in chosen}
+        # xlabel_y_coordinate: the axis label below the tick labels, whatever the number of rows
         figure, _ = plot_utils.plot_interval_estimates(points, intervals, ["mean", "IQM"],
                                                        algorithms=[e["label"] for e in chosen],
                                                        xlabel=f"coverage % (N = {agents}, T = {budget})",
-                                                       xlabel_y_coordinate=-1.0 / len(chosen), row_height=0.5)  # label below the ticks
+                                                       xlabel_y_coordinate=-1.0 / len(chosen), row_height=0.5)
         path = path_stem.with_name(f"{path_stem.name}_N{agents}_T{budget}.png")
         path.parent.mkdir(parents=True, exist_ok=True)
         figure.savefig(path, dpi=110, bbox_inches="tight")
@@ -91,7 +92,8 @@ def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_
         stamp = _stamp(table)
         episodes = len(plan_episodes(table.methods, parse_scenes(table.scenes), table.agents, table.budgets,
                                      parse_seeds(table.seeds)))
-        if stamp_path.is_file() and json.loads(stamp_path.read_text()) == stamp:
+        if stamp_path.is_file() and json.loads(stamp_path.read_text()) == stamp and \
+                (folder / "results.jsonl").is_file() and (folder / "tables.md").is_file():
             print(f"table {index}/{len(preset.tables)} {table.name}: evaluated before from the same spec and "
                   f"policy files; reusing {folder}", file=sys.stderr, flush=True)
         else:
