@@ -345,7 +345,8 @@ def _fit_gaussians(views: ViewSet, init_points, init_colors, config: SplatFitCon
     area = observed_area_m2(init_points)
     budget = gaussian_budget(area, gt_depth.numel(), len(params["means"]), config)
     stats = {"initial_gaussians": len(params["means"]), "scene_scale": scene_scale, "views": len(views),
-             "observed_area_m2": round(area, 2), "gaussian_budget": budget, "width": width, "height": height, "backend": backend,
+             "observed_area_m2": round(area, 2), "gaussian_budget": budget, "width": width, "height": height,
+             "backend": backend,
              "device": str(device), "losses": [], "capped": 0}
     batch = min(config.batch_size, len(views))
     start = time.perf_counter()
