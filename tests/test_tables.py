@@ -4,6 +4,7 @@ per claim; a finished table is reused, a changed one re-run; a bad preset is one
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -36,6 +37,11 @@ def test_intervals_separate_only_when_the_scores_do():
     many = rows("many", [[0.3, 0.4], [0.35, 0.3]], "collision_rate")
     by = {e["method"]: e for e in interval_estimates(few + many, ["few", "many"], "collision_rate")}
     assert separation(by["many"], by["few"]) == "worse"
+    # the same scores give the same intervals, wherever and with whatever else they are computed, and
+    # numpy's global generator is left as it was
+    state = np.random.get_state()[1].copy()
+    again = interval_estimates(low + high, ["low", "high"])
+    assert again == [estimates["low"], estimates["high"]] and (np.random.get_state()[1] == state).all()
     one = {e["method"]: e for e in interval_estimates(rows("a", [[10.0]]) + rows("b", [[90.0]]), ["a", "b"])}
     assert separation(one["b"], one["a"]) == "overlap"  # one episode each: no interval, no difference shown
 

@@ -3,8 +3,8 @@ and the interquartile mean (IQM) per method x N x T, and whether two methods' in
 
 Scores form a [seeds, scenes] matrix per method. The bootstrap resamples the seeds within each scene
 (rliable's stratified bootstrap) and the scenes too (`task_bootstrap`): held-out scenes are themselves a
-sample of the scenes a policy will meet, so their spread belongs in the interval. A fixed random state
-keeps the files of the same evaluation byte-identical."""
+sample of the scenes a policy will meet, so their spread belongs in the interval. A fixed seed keeps the
+files of the same evaluation byte-identical."""
 
 from __future__ import annotations
 
@@ -41,6 +41,22 @@ def _mean_and_iqm(scores: np.ndarray) -> np.ndarray:
     return np.array([metrics.aggregate_mean(scores), metrics.aggregate_iqm(scores)])
 
 
+def _seeded_interval_estimates(library, scores: np.ndarray, reps: int):
+    """rliable's estimates, the same for the same scores: its StratifiedBootstrap draws its indices from
+    numpy's global generator (rliable 1.2.0 `update_indices`), whatever random_state says, so that generator
+    is seeded here and given back its state afterwards."""
+    saved = np.random.get_state()
+    np.random.seed(0)
+    try:
+        with warnings.catch_warnings():  # arch deprecates the RandomState that rliable hands it
+            warnings.simplefilter("ignore", FutureWarning)
+            return library.get_interval_estimates(
+                {"scores": scores}, _mean_and_iqm, reps=reps, task_bootstrap=scores.shape[1] > 1,
+                confidence_interval_size=CONFIDENCE, random_state=np.random.RandomState(0))
+    finally:
+        np.random.set_state(saved)
+
+
 def interval_estimates(rows: Sequence[dict], methods: Sequence[str], metric: str = "coverage",
                        reps: int = BOOTSTRAP_REPS) -> list[dict]:
     """Per (method, N, T), methods in the given order: mean and IQM of `metric` with their 95 % intervals."""
@@ -52,11 +68,7 @@ def interval_estimates(rows: Sequence[dict], methods: Sequence[str], metric: str
     estimates = []
     for key in sorted(groups, key=lambda k: (methods.index(k[0]), k[1], k[2])):
         scores = score_matrix(groups[key], metric)
-        with warnings.catch_warnings():  # arch deprecates the RandomState that rliable hands it
-            warnings.simplefilter("ignore", FutureWarning)
-            point, interval = library.get_interval_estimates(
-                {"scores": scores}, _mean_and_iqm, reps=reps, task_bootstrap=scores.shape[1] > 1,
-                confidence_interval_size=CONFIDENCE, random_state=np.random.RandomState(0))
+        point, interval = _seeded_interval_estimates(library, scores, reps)
         (mean, iqm), ((mean_low, iqm_low), (mean_high, iqm_high)) = point["scores"], interval["scores"]
         estimates.append({"method": key[0], "label": method_label(key[0]), "agents": key[1], "budget": key[2],
                           "metric": metric, "episodes": int(scores.size),
