@@ -11,7 +11,7 @@ import yaml
 from colmar.app.cli import main
 from colmar.eval.intervals import interval_estimates, separation
 from colmar.eval.preset import load_preset
-from conftest import one_line_error, tiny_checkpoint
+from conftest import one_line_error, shared_scene, tiny_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["sensor.width=32", "sensor.height=32", "observation.map_size=32", "observation.ego_extent=4.0"]
@@ -46,7 +46,9 @@ def test_intervals_separate_only_when_the_scores_do():
     assert separation(one["b"], one["a"]) == "overlap"  # one episode each: no interval, no difference shown
 
 
-def test_the_paper_preset_names_files_that_are_kept():
+def test_the_paper_preset_names_files_that_are_kept(monkeypatch):
+    shared_scene("living-room.ply")  # the transfer table's rooms: skipped where ../shared is absent
+    monkeypatch.chdir(ROOT)  # its paths are relative to the repository root, where `make tables` runs
     preset = load_preset(ROOT / "configs" / "tables.yaml")
     assert [t.name for t in preset.tables] == ["main", "transfer", "cooperation"]
     for table in preset.tables:
