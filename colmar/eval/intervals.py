@@ -35,23 +35,20 @@ def score_matrix(rows: Sequence[dict], metric: str) -> np.ndarray:
     return np.array([[by_key[(scene, seed)] for scene in scenes] for seed in seeds])
 
 
-def _mean_and_iqm(scores: np.ndarray) -> np.ndarray:
-    from rliable import metrics
-
-    return np.array([metrics.aggregate_mean(scores), metrics.aggregate_iqm(scores)])
-
-
-def _seeded_interval_estimates(library, scores: np.ndarray, reps: int):
+def _seeded_interval_estimates(library, metrics, scores: np.ndarray, reps: int):
     """rliable's estimates, the same for the same scores: its StratifiedBootstrap draws its indices from
     numpy's global generator (rliable 1.2.0 `update_indices`), whatever random_state says, so that generator
     is seeded here and given back its state afterwards."""
+    def mean_and_iqm(values: np.ndarray) -> np.ndarray:  # called once per bootstrap replicate
+        return np.array([metrics.aggregate_mean(values), metrics.aggregate_iqm(values)])
+
     saved = np.random.get_state()
     np.random.seed(0)
     try:
         with warnings.catch_warnings():  # arch deprecates the RandomState that rliable hands it
             warnings.simplefilter("ignore", FutureWarning)
             return library.get_interval_estimates(
-                {"scores": scores}, _mean_and_iqm, reps=reps, task_bootstrap=scores.shape[1] > 1,
+                {"scores": scores}, mean_and_iqm, reps=reps, task_bootstrap=scores.shape[1] > 1,
                 confidence_interval_size=CONFIDENCE, random_state=np.random.RandomState(0))
     finally:
         np.random.set_state(saved)
@@ -60,7 +57,7 @@ def _seeded_interval_estimates(library, scores: np.ndarray, reps: int):
 def interval_estimates(rows: Sequence[dict], methods: Sequence[str], metric: str = "coverage",
                        reps: int = BOOTSTRAP_REPS) -> list[dict]:
     """Per (method, N, T), methods in the given order: mean and IQM of `metric` with their 95 % intervals."""
-    from rliable import library
+    from rliable import library, metrics
 
     groups: dict[tuple, list[dict]] = {}
     for row in rows:
@@ -68,7 +65,7 @@ def interval_estimates(rows: Sequence[dict], methods: Sequence[str], metric: str
     estimates = []
     for key in sorted(groups, key=lambda k: (methods.index(k[0]), k[1], k[2])):
         scores = score_matrix(groups[key], metric)
-        point, interval = _seeded_interval_estimates(library, scores, reps)
+        point, interval = _seeded_interval_estimates(library, metrics, scores, reps)
         (mean, iqm), ((mean_low, iqm_low), (mean_high, iqm_high)) = point["scores"], interval["scores"]
         estimates.append({"method": key[0], "label": method_label(key[0]), "agents": key[1], "budget": key[2],
                           "metric": metric, "episodes": int(scores.size),
