@@ -4,7 +4,8 @@ A config is a tree of frozen dataclasses. Every field carries its documentation
 and bounds in `field(metadata=...)` via `option(...)`. Loading rejects unknown
 keys (suggesting the close match), wrong types and out-of-range values, always
 naming the key path and the file or the override that set it. Overrides use
-dotted paths: `ppo.lr=3e-4`.
+dotted paths: `ppo.lr=3e-4`. A file may start from another with `base: other.yaml` (relative to
+its own folder); its keys are laid over the base's, section by section.
 """
 
 from __future__ import annotations
@@ -162,16 +163,8 @@ def load_config(cls: type[T], path: str | Path | None = None, overrides: typing.
     tree: dict = {}
     source = "defaults"
     if path is not None:
-        path = Path(path)
         source = str(path)
-        if not path.is_file():
-            raise ConfigError(f"{path}: config file not found")
-        try:
-            tree = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as error:
-            raise ConfigError(f"{path}: not valid YAML ({error})") from None
-        if not isinstance(tree, dict):
-            raise ConfigError(f"{path}: the top level must be a mapping of sections")
+        tree = _read_tree(Path(path), ())
     # Which override last set each key path (and everything below it); other keys came from `source`.
     override_of: dict[str, str] = {}
     for text in overrides:
@@ -184,6 +177,37 @@ def load_config(cls: type[T], path: str | Path | None = None, overrides: typing.
         return from_dict(cls, tree)
     except ConfigError as error:
         raise ConfigError(f"{_blame(error.key, override_of, source)}: {error}", key=error.key) from None
+
+
+def _read_tree(path: Path, chain: tuple[Path, ...]) -> dict:
+    """The YAML mapping at `path`, laid over the file its `base:` key names (relative to `path`'s folder)."""
+    if not path.is_file():
+        raise ConfigError(f"{chain[-1]}: base {path}: config file not found" if chain
+                          else f"{path}: config file not found")
+    try:
+        tree = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML ({error})") from None
+    if not isinstance(tree, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping of sections")
+    base = tree.pop("base", None)
+    if base is None:
+        return tree
+    if not isinstance(base, str):
+        raise ConfigError(f"{path}: base: expected the path of a YAML config, got {base!r}")
+    base_path = path.parent / base
+    if base_path.resolve() in {link.resolve() for link in (*chain, path)}:
+        raise ConfigError(f"{path}: base {base}: configs include each other")
+    return _merged(_read_tree(base_path, (*chain, path)), tree)
+
+
+def _merged(base: dict, over: dict) -> dict:
+    """`over` laid on `base`: sections merge key by key, any other value replaces the base's."""
+    merged = dict(base)
+    for key, value in over.items():
+        both_sections = isinstance(value, dict) and isinstance(merged.get(key), dict)
+        merged[key] = _merged(merged[key], value) if both_sections else value
+    return merged
 
 
 def _blame(key: str, override_of: dict[str, str], source: str) -> str:

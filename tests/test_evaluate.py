@@ -245,16 +245,19 @@ def test_checkpoints_are_classified_into_cooperation_and_reward_ablation_tables(
 
 
 def test_every_ablation_config_loads_and_changes_its_factor_only():
-    default = load_config(ExperimentConfig)
+    base = CONFIGS / "ablations" / "base.yaml"
+    full = load_config(ExperimentConfig, base)
+    assert full == load_config(ExperimentConfig, CONFIGS / "colmar.yaml",
+                               ["policy.hint=none", "train.iterations=60", "train.checkpoint_every=10"])
     changed = {"noncoop": ("env.num_agents", 1), "no-unique-coverage": ("env.reward.unique_coverage", False),
                "no-team-bonus": ("env.reward.team_bonus", False), "no-penalties": ("env.reward.penalties", False),
                "local-only": ("policy.inputs", "local"), "global-only": ("policy.inputs", "global")}
-    files = sorted((CONFIGS / "ablations").glob("*.yaml"))
+    files = sorted(path for path in (CONFIGS / "ablations").glob("*.yaml") if path != base)
     assert {path.stem for path in files} == set(changed)
     for path in files:
         key, value = changed[path.stem]
-        assert load_config(ExperimentConfig, path) == load_config(ExperimentConfig, None, [f"{key}={value}"]) \
-            != default, path.name
+        assert load_config(ExperimentConfig, path) == load_config(ExperimentConfig, base, [f"{key}={value}"]) \
+            != full, path.name
 
 
 def test_json_output_writes_nan_and_inf_as_null():

@@ -86,6 +86,25 @@ def test_config_errors_name_the_file_or_the_override_that_set_the_key(tmp_path):
         load_config(ExperimentConfig, bad, ["ppo.lr=0.1"])
 
 
+def test_a_config_lays_its_keys_over_the_base_it_names(tmp_path):
+    (tmp_path / "recipes").mkdir()
+    (tmp_path / "recipes" / "base.yaml").write_text("ppo:\n  lr: 0.001\n  update_epochs: 3\nenv:\n  budget: 50\n")
+    variant = tmp_path / "variant.yaml"
+    variant.write_text("base: recipes/base.yaml\nppo:\n  lr: 0.002\n")
+    config = load_config(ExperimentConfig, variant, ["env.budget=60"])
+    assert (config.ppo.lr, config.ppo.update_epochs, config.env.budget) == (0.002, 3, 60)
+    variant.write_text("base: missing.yaml\n")
+    with pytest.raises(ConfigError, match=r"variant\.yaml: base .*missing\.yaml: config file not found$"):
+        load_config(ExperimentConfig, variant)
+    (tmp_path / "recipes" / "base.yaml").write_text("base: ../variant.yaml\n")
+    variant.write_text("base: recipes/base.yaml\n")
+    with pytest.raises(ConfigError, match=r"base\.yaml: base \.\./variant\.yaml: configs include each other$"):
+        load_config(ExperimentConfig, variant)
+    (tmp_path / "recipes" / "base.yaml").write_text("ppo:\n  lrr: 1\n")
+    with pytest.raises(ConfigError, match=r"variant\.yaml: ppo\.lrr: unknown key"):
+        load_config(ExperimentConfig, variant)
+
+
 def test_default_config_holds_the_paper_settings():
     config = load_config(ExperimentConfig, CONFIGS / "default.yaml")
     assert (config.env.num_agents, config.env.budget) == (4, 300)
