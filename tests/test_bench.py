@@ -37,3 +37,22 @@ def test_bench_train_reports_end_to_end_over_env_only(capsys):
     assert payload["train_steps_per_s"] > 0 and payload["env_only_steps_per_s"] > 0
     assert payload["train_over_env"] == round(payload["train_steps_per_s"] / payload["env_only_steps_per_s"], 3) or \
         abs(payload["train_over_env"] - payload["train_steps_per_s"] / payload["env_only_steps_per_s"]) < 0.01
+
+
+def _threads_seen() -> dict:
+    import os
+
+    import torch
+
+    return {"cores": len(os.sched_getaffinity(0)), "torch_threads": torch.get_num_threads(),
+            "omp": os.environ["OMP_NUM_THREADS"]}
+
+
+def test_the_env_only_rate_is_measured_in_a_fresh_process_on_one_core_with_one_thread():
+    import os
+
+    from colmar.app.bench.common import in_fresh_single_core_process
+
+    before = os.environ.get("OMP_NUM_THREADS")
+    assert in_fresh_single_core_process(_threads_seen) == {"cores": 1, "torch_threads": 1, "omp": "1"}
+    assert os.environ.get("OMP_NUM_THREADS") == before  # the caller's environment is restored

@@ -26,6 +26,27 @@ def limit_threads(threads: int) -> None:
         sys.modules["torch"].set_num_threads(threads)
 
 
+def in_fresh_single_core_process(function: Callable, *args):
+    """`function(*args)` in a spawned process pinned to one core whose thread pools are capped before any
+    library loads. In the calling process, Open3D's and torch's pools were sized for every core when they were
+    first used: pinned later, their threads would share one core and measure the oversubscription."""
+    import concurrent.futures
+    import multiprocessing
+
+    saved = {variable: os.environ.get(variable) for variable in THREAD_VARIABLES}
+    os.environ.update({variable: "1" for variable in THREAD_VARIABLES})  # inherited by the spawned process
+    try:
+        with concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                                                    initializer=limit_threads, initargs=(1,)) as process:
+            return process.submit(function, *args).result()
+    finally:
+        for variable, value in saved.items():
+            if value is None:
+                os.environ.pop(variable, None)
+            else:
+                os.environ[variable] = value
+
+
 def median_ms(function: Callable[[], object], repeats: int) -> float:
     samples = []
     for _ in range(repeats):

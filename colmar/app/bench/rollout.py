@@ -30,8 +30,8 @@ def object_store_mb() -> float:
 
 
 def env_only_rate(config, agent_steps: int, seed: int = 12345) -> dict[str, float]:
-    """The training envs alone, in this process on one thread: `train.slots_per_worker` slots, random
-    actions, episodes reset in the same step as in a worker. Returns
+    """The training envs alone (measured on one core through `in_fresh_single_core_process`):
+    `train.slots_per_worker` slots, random actions, episodes reset in the same step as in a worker. Returns
     - steps_per_s: agent-steps/s, warm as a long run's workers are with train.preload_scenes (every
       scene's in-memory state built before the clock starts);
     - first_use_ms: median ms to build one scene's in-memory state from the on-disk cache (preload);
@@ -67,11 +67,10 @@ def run_rollout_benchmark(args) -> int:
     from pathlib import Path
 
     import ray
-    import torch
 
     from cluster.runtime import RayWorkerPool
     from cluster.session import connect
-    from colmar.app.bench.common import limit_threads
+    from colmar.app.bench.common import in_fresh_single_core_process
     from colmar.config import load_config
     from colmar.scenes.prepare import prepare_scenes
     from colmar.scenes.spec import parse_scene_specs
@@ -115,11 +114,8 @@ def run_rollout_benchmark(args) -> int:
         pool.close()
     ray.shutdown()
     # The env alone on one core, as many agent-steps as one worker collected (so as many resets).
-    machine = machine_description()  # before the pinning below
-    limit_threads(1)
-    torch.set_num_threads(1)
     per_worker = (args.iterations - WARMUP_ITERATIONS) * args.steps * args.slots * args.agents
-    env_alone = env_only_rate(base_config, per_worker)
+    env_alone = in_fresh_single_core_process(env_only_rate, base_config, per_worker)
     env_only = env_alone["steps_per_s"]
 
     base, top = min(args.workers), max(args.workers)
@@ -134,7 +130,7 @@ def run_rollout_benchmark(args) -> int:
                "object_store_mb_5": memory.get(5), f"object_store_mb_{args.iterations}": memory.get(args.iterations),
                "object_store_mb_50": memory.get(args.iterations) if args.iterations == 50 else None,
                "iterations": args.iterations, "steps": args.steps, "slots": args.slots, "agents": args.agents,
-               **machine}
+               **machine_description()}
     rows = [(f"{k} worker(s)", f"{v:8.1f} agent-steps/s (collection only)") for k, v in results.items()]
     rows += [("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),
              ("reset, scene in memory", f"{env_alone['reset_ms']:8.1f} ms (median of 20; target <= 50)"),

@@ -16,9 +16,8 @@ WARMUP_ITERATIONS = 2  # Ray start-up, the first visit of each scene
 
 
 def run_train_benchmark(args) -> int:
-    import torch
 
-    from colmar.app.bench.common import limit_threads
+    from colmar.app.bench.common import in_fresh_single_core_process
     from colmar.app.bench.rollout import env_only_rate
     from colmar.app.train import make_pool, prepare_training_scenes
     from colmar.config import load_config
@@ -41,14 +40,11 @@ def run_train_benchmark(args) -> int:
     if ray.is_initialized():
         ray.shutdown()
     rllib = rllib_rate(config, args.iterations) if args.rllib else None
-    machine = machine_description()  # before the pinning below
-    limit_threads(1)
-    torch.set_num_threads(1)
-    env_only = env_only_rate(config, last["env_steps"] - first["env_steps"])["steps_per_s"]
+    env_only = in_fresh_single_core_process(env_only_rate, config, last["env_steps"] - first["env_steps"])["steps_per_s"]
     payload = {"train_steps_per_s": round(train_rate, 2), "env_only_steps_per_s": round(env_only, 2),
                "train_over_env": round(train_rate / env_only, 3), "iterations": args.iterations,
                "config": args.config, "overrides": args.overrides, "workers": config.train.workers,
-               "mode": config.train.mode, **machine}
+               "mode": config.train.mode, **machine_description()}
     rows = [("colmar train", f"{train_rate:8.1f} agent-steps/s end to end (iterations {WARMUP_ITERATIONS + 1}-"
                              f"{args.iterations}, {config.train.workers} workers, mode {config.train.mode})"),
             ("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),
