@@ -77,7 +77,6 @@ def test_async_mode_learns_too(tmp_path):
         ray.shutdown()
 
 
-@pytest.mark.slow  # 3-4 min; CI keeps the pure-PPO learning test above and the teacher's exact resume (test_train)
 @pytest.mark.timeout(1500)
 def test_teacher_assisted_run_beats_the_untrained_policy(tmp_path):
     # The greedy teacher (map information gain) on the same 40 updates; its weight stays 1 throughout.
