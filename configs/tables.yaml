@@ -2,6 +2,8 @@
 # `colmar tables --out runs/tables --workers 2`; no training, no GPU). Paths are relative to the repository
 # root, where make runs. A trained variant joins its table by adding its kept file to `methods` (the
 # ablation tables appear in a table's section as soon as two checkpoints differ in that factor only).
+# The ablations (docs/runs/ablations/, trained by configs/ablations/*.yaml) act as trained, without the action
+# mask, so that their collision rates can differ; the shipped policy's tables keep the mask it ships with.
 tables:
   - name: main
     title: "Main table: held-out procedural scenes"
@@ -28,6 +30,22 @@ tables:
     budgets: [100]
     seeds: 3
     overrides: [action_mask=true]
+  - name: ablations
+    title: "Ablations (pure PPO, one schedule)"
+    note: "Every variant trained with configs/ablations/base.yaml's schedule (the shipped recipe without the planner hint, 60 updates, 1 training seed) and one factor changed (configs/ablations/*.yaml); each acts as trained: by sampling, without the action mask (the penalties' effect on collisions must be able to show). Kept in docs/runs/ablations/."
+    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop", "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus", "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage", "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties"]
+    scenes: procedural-eval:8
+    agents: [2]
+    budgets: [100]
+    seeds: 3
+  - name: cooperation-n4
+    title: "Cooperative vs non-cooperative at N = 4 (pure PPO, the ablations' schedule)"
+    note: "The full model and the non-cooperative variant of the ablations (configs/ablations/base.yaml and noncoop.yaml, trained at N = 2 and N = 1), run by a team of 4; each acts as trained: by sampling, without the action mask."
+    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop"]
+    scenes: procedural-eval:8
+    agents: [4]
+    budgets: [100]
+    seeds: 3
 claims:
   - table: main
     claim: "COLMAR beats the frontier baseline"
@@ -55,3 +73,35 @@ claims:
     better: colmar
     worse: "ckpt:docs/runs/colmar-noncoop/policy.pt@noncoop"
     agents: 4
+  - table: ablations
+    claim: "cooperative training beats a single-agent policy shared at test, pure PPO (N = 2)"
+    paper: "80.9 vs 73.8 % coverage"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop"
+  - table: cooperation-n4
+    claim: "cooperative training beats a single-agent policy shared at test, pure PPO (N = 4)"
+    paper: "80.9 vs 73.8 % coverage (their N)"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop"
+    agents: 4
+  - table: ablations
+    claim: "removing unique coverage (the overlap division) lowers coverage"
+    paper: "removing any reward term lowers quality"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage"
+  - table: ablations
+    claim: "removing the team bonus lowers coverage"
+    paper: "removing any reward term lowers quality"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus"
+  - table: ablations
+    claim: "removing the penalties lowers coverage"
+    paper: "removing any reward term lowers quality"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties"
+  - table: ablations
+    claim: "without the penalties collisions rise"
+    paper: "without the penalties, collisions rise most"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties"
+    metric: collision_rate

@@ -50,12 +50,12 @@ def test_the_paper_preset_names_files_that_are_kept(monkeypatch):
     shared_scene("living-room.ply")  # the transfer table's rooms: skipped where ../shared is absent
     monkeypatch.chdir(ROOT)  # its paths are relative to the repository root, where `make tables` runs
     preset = load_preset(ROOT / "configs" / "tables.yaml")
-    assert [t.name for t in preset.tables] == ["main", "transfer", "cooperation"]
+    assert [t.name for t in preset.tables] == ["main", "transfer", "cooperation", "ablations", "cooperation-n4"]
     for table in preset.tables:
         for method in table.methods:
             if method.startswith("ckpt:"):
                 assert (ROOT / method[5:].rpartition("@")[0]).is_file(), method
-    assert {c.table for c in preset.claims} == {"main", "transfer", "cooperation"}
+    assert {c.table for c in preset.claims} == {t.name for t in preset.tables}  # every table tests a claim
 
 
 def write_preset(path: Path, ours: Path, single: Path, seeds: int = 2) -> Path:
