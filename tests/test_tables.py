@@ -10,7 +10,7 @@ import yaml
 
 from colmar.app.cli import main
 from colmar.eval.intervals import interval_estimates, separation
-from colmar.eval.preset import load_preset
+from colmar.eval.preset import Claim, claim_line, load_preset
 from conftest import one_line_error, shared_scene, tiny_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,6 +37,8 @@ def test_intervals_separate_only_when_the_scores_do():
     many = rows("many", [[0.3, 0.4], [0.35, 0.3]], "collision_rate")
     by = {e["method"]: e for e in interval_estimates(few + many, ["few", "many"], "collision_rate")}
     assert separation(by["many"], by["few"]) == "worse"
+    claim = Claim(table="t", claim="few collide less", better="few", worse="many", metric="collision_rate", budget=10)
+    assert claim_line(claim, few + many).endswith("difference -0.335: **holds**")  # a rate keeps its decimals
     # the same scores give the same intervals, wherever and with whatever else they are computed, and
     # numpy's global generator is left as it was
     state = np.random.get_state()[1].copy()

@@ -90,7 +90,12 @@ def separation(first: dict, second: dict) -> str:
     return "better" if above == HIGHER_IS_BETTER[first["metric"]] else "worse"
 
 
+def metric_digits(metric: str) -> int:
+    """Decimals a metric is written with: rates are fractions, the rest percentages or centimetres."""
+    return 3 if metric == "collision_rate" else 1
+
+
 def interval_text(estimate: dict, statistic: str = "mean") -> str:
-    digits = 3 if estimate["metric"] == "collision_rate" else 1
+    digits = metric_digits(estimate["metric"])
     return (f"{estimate[statistic]:.{digits}f} [{estimate[f'{statistic}_low']:.{digits}f}, "
             f"{estimate[f'{statistic}_high']:.{digits}f}]")

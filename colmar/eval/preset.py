@@ -13,7 +13,7 @@ from typing import Sequence
 from colmar.config import load_config, option
 from colmar.env import EnvConfig
 from colmar.errors import ColmarError, ConfigError
-from colmar.eval.intervals import HIGHER_IS_BETTER, interval_estimates, interval_text, separation
+from colmar.eval.intervals import HIGHER_IS_BETTER, interval_estimates, interval_text, metric_digits, separation
 from colmar.eval.plan import parse_agents, parse_budgets, parse_methods, parse_scenes
 
 VERDICTS = {"better": "holds", "worse": "does not hold", "overlap": "inconclusive"}
@@ -99,5 +99,5 @@ def claim_line(claim: Claim, rows: Sequence[dict]) -> str:
     paper = f" (paper: {claim.paper})" if claim.paper else ""
     return (f"- **{claim.claim}**{paper}: here ({claim.table}, N = {claim.agents}, T = {claim.budget}, "
             f"{claim.metric}) {better['label']} {interval_text(better)} vs {worse['label']} {interval_text(worse)}, "
-            f"difference {better['mean'] - worse['mean']:+.1f}: **{verdict}**"
+            f"difference {better['mean'] - worse['mean']:+.{metric_digits(claim.metric)}f}: **{verdict}**"
             + (" (the 95 % intervals overlap)" if verdict == "inconclusive" else ""))

@@ -25,6 +25,7 @@ def stage_bars(bars: dict[str, dict[str, float]], path: str | Path, title: str) 
                      label=stage if position == 0 else None)
             bottom += height
         axis.text(position, bottom, f"{bottom:.1f} ms", ha="center", va="bottom")
+    axis.set_ylim(0, 1.12 * max(sum(values.values()) for values in bars.values()))  # room for the totals
     axis.set_xticks(range(len(bars)), list(bars))
     axis.set_ylabel("ms per agent-step")
     axis.set_title(title)
