@@ -29,7 +29,7 @@ def limit_threads(threads: int) -> None:
 def in_fresh_single_core_process(function: Callable, *args):
     """`function(*args)` in a spawned process pinned to one core whose thread pools are capped before any
     library loads. In the calling process, Open3D's and torch's pools were sized for every core when they were
-    first used: pinned later, their threads would share one core and measure the oversubscription."""
+    first used: pinned later, their threads could share one core (measured within noise, docs/results.md)."""
     import concurrent.futures
     import multiprocessing
 

@@ -16,7 +16,6 @@ WARMUP_ITERATIONS = 2  # Ray start-up, the first visit of each scene
 
 
 def run_train_benchmark(args) -> int:
-
     from colmar.app.bench.common import in_fresh_single_core_process
     from colmar.app.bench.rollout import env_only_rate
     from colmar.app.train import make_pool, prepare_training_scenes
