@@ -9,7 +9,7 @@ import json
 from typing import Callable, Sequence
 
 from colmar.baselines import REFERENCE_METHODS, is_learned, method_label
-from colmar.eval.intervals import interval_text, separation
+from colmar.eval.intervals import interval_text, metric_digits, separation
 
 
 # (row key, table header) of the main comparison table.
@@ -57,7 +57,7 @@ def method_info(method: str) -> dict:
 def _cell(entry: dict | None, metric: str) -> str:
     if entry is None:
         return "–"
-    digits = 3 if metric == "collision_rate" else 1
+    digits = metric_digits(metric)
     return f"{entry[f'{metric}_mean']:.{digits}f} ± {entry[f'{metric}_se']:.{digits}f}"
 
 
