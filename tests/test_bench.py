@@ -25,6 +25,8 @@ def test_bench_rollout_reports_the_env_only_rate_and_where_a_worker_spends_its_t
                 "worker_over_env", "stages_ms", "reset_ms_median", "scene_first_use_ms_median"):
         assert key in payload
     assert payload["env_only_steps_per_s"] > 0 and payload["worker_over_env"] > 0
+    # a worker's CPU seconds per wall second: work was done, and no more than the machine's cores plus Ray's own
+    assert all(0.05 < cores <= payload["cores_visible"] + 0.5 for cores in payload["worker_cores_used"].values())
     stages = payload["stages_ms"]
     assert {"env.render", "env.tsdf", "env.occupancy", "policy", "transfer_and_wait"} <= set(stages)
     assert figure.stat().st_size > 10_000

@@ -77,6 +77,12 @@ class Fragment:
     episodes: list[dict] = field(default_factory=list)
     teacher_actions: np.ndarray | None = None  # (T, B) int64: the teacher's action at each agent-step (teacher.method)
     stage_seconds: dict[str, float] = field(default_factory=dict)  # exclusive seconds per stage (colmar.stages)
+    cpu_seconds: float = 0.0  # the worker process's CPU time (all its threads) while collecting
+
+    @property
+    def cores_used(self) -> float:
+        """CPU seconds per wall second of the collection: above a worker's reserved CPUs, workers contend."""
+        return self.cpu_seconds / self.collect_seconds if self.collect_seconds > 0 else 0.0
 
     @property
     def agent_steps(self) -> int:
@@ -138,7 +144,7 @@ class RolloutCollector:
             return actions.numpy(), logprobs.numpy(), values.numpy()
 
     def collect(self, steps: int) -> Fragment:
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.process_time()
         CLOCK.take()  # stages since the last fragment (e.g. the stagger steps of the first reset) are not its own
         slots, agents = self.envs.num_slots, self.envs.num_agents
         width = slots * agents
@@ -186,4 +192,4 @@ class RolloutCollector:
             last_values=last_values.astype(np.float32), coverage=coverage, frontier_ratio=frontier,
             policy_version=self.policy_version, worker_index=self.worker_index,
             collect_seconds=time.perf_counter() - started, episodes=episodes, teacher_actions=teacher_actions,
-            stage_seconds=CLOCK.take())
+            stage_seconds=CLOCK.take(), cpu_seconds=time.process_time() - cpu_started)

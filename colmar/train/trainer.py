@@ -215,6 +215,7 @@ class Trainer:
                 [(f.actions == f.observations["hint"].argmax(-1)).ravel() for f in fragments])))
         for fragment in fragments:
             metrics[f"worker_{fragment.worker_index}_env_steps_per_s"] = fragment.agent_steps / fragment.collect_seconds
+        metrics["worker_cores_used"] = float(np.mean([f.cores_used for f in fragments]))
         metrics.update({f"stage_ms/{name}": ms for name, ms in fragment_stage_ms(fragments).items()})
         if collection.events:
             metrics["events"] = collection.events

@@ -87,12 +87,12 @@ def run_rollout_benchmark(args) -> int:
     base_config = load_config(ExperimentConfig, None, overrides)
     prepare_scenes(parse_scene_specs(base_config.scenes.train), base_config.env, workers=max(args.workers))
     connect(args.address, max(args.workers))
-    results, memory, stages, transfer_ms = {}, {}, {}, {}
+    results, memory, stages, transfer_ms, cores_used = {}, {}, {}, {}, {}
     update_seconds = []
     for count in args.workers:
         config = load_config(ExperimentConfig, None, [*overrides, f"train.workers={count}"])
         pool = RayWorkerPool(config)
-        collect_seconds, steps, stage_rows, wait_seconds = [], 0, [], []
+        collect_seconds, steps, stage_rows, wait_seconds, cores = [], 0, [], [], []
         with tempfile.TemporaryDirectory(prefix="colmar-bench-") as run_dir:
             # The trainer's own iteration (broadcast, collect, update), without its logging or checkpoints.
             trainer = Trainer(config, Path(run_dir) / "run", pool=pool)
@@ -105,12 +105,14 @@ def run_rollout_benchmark(args) -> int:
                     update_seconds.append(row["update_seconds"])
                     stage_rows.append({k[len("stage_ms/"):]: v for k, v in row.items() if k.startswith("stage_ms/")})
                     wait_seconds.append(row["wait_seconds"])
+                    cores.append(row["worker_cores_used"])
                 if count == max(args.workers) and iteration in (5, args.iterations):
                     memory[iteration] = object_store_mb()
         results[count] = steps / sum(collect_seconds)
         # Every measured iteration has the same agent-steps: the mean of per-iteration ms is the overall ms.
         stages[count] = {name: float(np.mean([r[name] for r in stage_rows])) for name in stage_rows[0]}
         transfer_ms[count] = 1000.0 * sum(wait_seconds) / steps * count  # per agent-step of one worker
+        cores_used[count] = float(np.mean(cores))
         pool.close()
     ray.shutdown()
     # The env alone on one core, as many agent-steps as one worker collected (so as many resets).
@@ -125,13 +127,15 @@ def run_rollout_benchmark(args) -> int:
     payload = {"env_steps_per_s": {str(k): round(v, 2) for k, v in results.items()},
                "speedup": round(speedup, 3), "learner_update_s": round(float(np.median(update_seconds)), 4),
                "env_only_steps_per_s": round(env_only, 2), "worker_over_env": round(results[base] / env_only, 3),
+               "worker_cores_used": {str(k): round(v, 2) for k, v in cores_used.items()},
                "stages_ms": stages_ms, "reset_ms_median": round(env_alone["reset_ms"], 2),
                "scene_first_use_ms_median": round(env_alone["first_use_ms"], 2),
                "object_store_mb_5": memory.get(5), f"object_store_mb_{args.iterations}": memory.get(args.iterations),
                "object_store_mb_50": memory.get(args.iterations) if args.iterations == 50 else None,
                "iterations": args.iterations, "steps": args.steps, "slots": args.slots, "agents": args.agents,
                **machine_description()}
-    rows = [(f"{k} worker(s)", f"{v:8.1f} agent-steps/s (collection only)") for k, v in results.items()]
+    rows = [(f"{k} worker(s)", f"{v:8.1f} agent-steps/s (collection only; {cores_used[k]:.2f} cores used per worker)")
+            for k, v in results.items()]
     rows += [("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),
              ("reset, scene in memory", f"{env_alone['reset_ms']:8.1f} ms (median of 20; target <= 50)"),
              ("scene first use", f"{env_alone['first_use_ms']:8.1f} ms (median; from the disk cache)"),
