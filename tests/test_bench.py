@@ -58,3 +58,18 @@ def test_the_env_only_rate_is_measured_in_a_fresh_process_on_one_core_with_one_t
     before = os.environ.get("OMP_NUM_THREADS")
     assert in_fresh_single_core_process(_threads_seen) == {"cores": 1, "torch_threads": 1, "omp": "1"}
     assert os.environ.get("OMP_NUM_THREADS") == before  # the caller's environment is restored
+
+
+def test_bench_splat_scaling_fits_a_multi_room_episode_to_its_own_views(tmp_path, capsys):
+    """Issue 22's CI-sized multi-room fit: a 2-room frontier episode (16 steps, 34 views), 150 fit steps in a
+    fresh process on one core. 30 steps reach ~21 dB on these views, 150 ~29 dB."""
+    figure = tmp_path / "scaling.png"
+    assert main(["bench", "splat-scaling", "--scenes", "procedural:7:rooms=2", "--budget-per-room", "8",
+                 "--iterations", "150", "--out", str(tmp_path / "out"), "--figure", str(figure), "--json"]) == 0
+    (row,) = last_json(capsys.readouterr().out)["scenes"]
+    assert row["rooms"] == 2 and row["budget"] == 16 and row["views"] == 34
+    assert row["train_psnr"] >= 25.0
+    assert row["gaussians"] <= row["gaussian_budget"] and row["fit_seconds"] > 0
+    assert 0 < row["fit_peak_rss_mib"] <= row["peak_rss_mib"]
+    assert json.loads((tmp_path / "out" / "scaling.json").read_text()) == [row]
+    assert figure.stat().st_size > 10_000

@@ -293,6 +293,20 @@ def build_parser() -> argparse.ArgumentParser:
     splat_bench.add_argument("--json", action="store_true")
     splat_bench.set_defaults(handler=_bench_splat)
 
+    scaling_bench = bench_commands.add_parser(
+        "splat-scaling", help="3DGS fit time, memory and PSNR over scenes of growing area (frontier episodes)")
+    scaling_bench.add_argument("--scenes", nargs="+", default=None, metavar="SPEC",
+                               help="scene specs (default: procedural:7 with 1, 2, 4, 6 rooms and the two shared rooms)")
+    scaling_bench.add_argument("--agents", type=int, default=2)
+    scaling_bench.add_argument("--budget-per-room", type=int, default=100, help="episode steps per room (default 100)")
+    scaling_bench.add_argument("--iterations", type=int, default=3000, help="fit steps (default 3000, the default fit)")
+    scaling_bench.add_argument("--parallel", type=int, default=1, help="fits at once, one core each (default 1)")
+    scaling_bench.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    scaling_bench.add_argument("--out", required=True, help="folder for the episodes, fits and scaling.json")
+    scaling_bench.add_argument("--figure", default=None, metavar="PNG", help="draw cost and PSNR against the area")
+    scaling_bench.add_argument("--json", action="store_true")
+    scaling_bench.set_defaults(handler=_bench_splat_scaling)
+
     reconstruct = commands.add_parser(
         "reconstruct", help="fit 3DGS to a saved episode; PSNR/SSIM/LPIPS/depth L1 on held-out test views",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -709,6 +723,12 @@ def _bench_splat(args) -> int:
     from colmar.app.bench.splat import run_splat_benchmark
 
     return run_splat_benchmark(args)
+
+
+def _bench_splat_scaling(args) -> int:
+    from colmar.app.bench.splat_scaling import run_splat_scaling_benchmark
+
+    return run_splat_scaling_benchmark(args)
 
 
 def _service(args) -> int:

@@ -1,4 +1,5 @@
-"""The figure of `colmar bench rollout --figure`: where one agent-step's time goes, as stacked bars."""
+"""The benchmarks' figures: where one agent-step's time goes (`bench rollout`), how a 3DGS fit scales with
+the scene (`bench splat-scaling`)."""
 
 from __future__ import annotations
 
@@ -32,6 +33,42 @@ def stage_bars(bars: dict[str, dict[str, float]], path: str | Path, title: str) 
     handles, labels = axis.get_legend_handles_labels()
     figure.legend(handles, labels, loc="center right", fontsize=8)
     figure.subplots_adjust(right=0.68)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def scaling_figure(rows: list[dict], path: str | Path) -> Path:
+    """Three panels against the observed area (m²), one point per scene: fit seconds (with the line through the
+    origin and the smallest scene: linear scaling), the fit's peak memory, and train / held-out PSNR."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = sorted(rows, key=lambda row: row["observed_area_m2"])
+    area = [row["observed_area_m2"] for row in rows]
+    figure, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for axis, key, label in ((axes[0], "fit_seconds", "fit seconds"), (axes[1], "fit_peak_rss_mib", "peak memory of the fit (MiB)")):
+        values = [row[key] for row in rows]
+        axis.plot(area, values, "o")
+        if key == "fit_seconds":  # memory has the imports' fixed offset: proportionality is not its test
+            axis.plot([0, area[-1]], [0, values[0] / area[0] * area[-1]], "--", color="grey",
+                      label="proportional to the smallest's")
+            axis.legend(fontsize=8)
+        axis.set_xlabel("observed area (m²)")
+        axis.set_ylabel(label)
+    for key, label in (("train_psnr", "train views"), ("psnr", "held-out views")):
+        axes[2].plot(area, [row[key] for row in rows], "o-", label=label)
+    for row in rows:
+        axes[2].annotate(row["scene"], (row["observed_area_m2"], row["psnr"]), fontsize=7, rotation=20)
+    axes[2].set_xlabel("observed area (m²)")
+    axes[2].set_ylabel("PSNR (dB)")
+    axes[2].legend(fontsize=8)
+    figure.suptitle("3DGS fit against the scene's size")
+    figure.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=120)
