@@ -191,6 +191,9 @@ def test_reconstruct_a_saved_episode_from_the_cli(tmp_path, capsys):
         assert band == {"psnr": pytest.approx(np.mean(inside), abs=0.01), "views": len(inside)}
     assert result["observed_area_m2"] > 0 and result["gaussians"] <= result["gaussian_budget"]
     assert np.isfinite(result["psnr_surface"])  # the pixels with a surface within the sensor range
+    # how the fit treated the others, and how many there are (the share scoring's no_surface class has)
+    assert result["rgb_loss_pixels"] == "all"
+    assert result["no_surface_pixel_pct"] == pytest.approx(100 * metrics["error_shares"]["pixels"]["no_surface"], abs=0.01)
     # A finished fit is not replaced by mistake; --overwrite replaces it (and so does a re-saved episode)
     assert main(["reconstruct", str(episode), "--out", str(out), "--iterations", "5"]) == 2
     assert f"--out {out}: already holds a result (metrics.json); pass --overwrite" in capsys.readouterr().err

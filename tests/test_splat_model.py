@@ -411,6 +411,22 @@ def test_tiny_fit_improves_held_out_psnr(room_scene):
     surface, _ = fit_gaussians(blind, points, colors, replace(short, densify=False, rgb_loss_pixels="surface"),
                                backend="cpu")
     assert not torch.equal(every["sh0"], surface["sh0"])
+    # Far background handled alike in fit and score: what those pixels show (black, or a backdrop) changes
+    # neither the surface-only fit nor psnr_surface, and changes both the default fit and psnr.
+    backdrop = ViewSet(blind.rgb.copy(), blind.depth, blind.viewmats, blind.camera)
+    backdrop.rgb[:, :, 2 * train.camera.width // 3:] = np.random.default_rng(0).integers(
+        0, 256, backdrop.rgb[:, :, 2 * train.camera.width // 3:].shape)
+    surface_backdrop, _ = fit_gaussians(backdrop, points, colors,
+                                        replace(short, densify=False, rgb_loss_pixels="surface"), backend="cpu")
+    assert all(torch.equal(surface[key], surface_backdrop[key]) for key in surface)
+    every_backdrop, _ = fit_gaussians(backdrop, points, colors, replace(short, densify=False), backend="cpu")
+    assert not torch.equal(every["sh0"], every_backdrop["sh0"])
+    from colmar.splat.fit import render_gaussians
+
+    rendered = render_gaussians(surface, blind.viewmats, blind.camera, backend="cpu")[0]
+    surface_mask = M.surface_pixels(blind.depth)
+    assert M.psnr(rendered, blind.rgb, surface_mask) == M.psnr(rendered, backdrop.rgb, surface_mask)
+    assert M.psnr(rendered, blind.rgb) != M.psnr(rendered, backdrop.rgb)
 
 
 @pytest.mark.slow

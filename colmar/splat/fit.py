@@ -363,10 +363,13 @@ def _fit_gaussians(views: ViewSet, init_points, init_colors, config: SplatFitCon
             strategy.step_pre_backward(params, optimizers, state, step, info)
         rgb = colors[..., :3]
         target = gt_rgb[ids]
-        surface = gt_depth[ids] > 0 if config.rgb_loss_pixels == "surface" else None
+        surface = splat_metrics.surface_pixels(gt_depth[ids]) if config.rgb_loss_pixels == "surface" else None
         if surface is None:
             l1 = (rgb - target).abs().mean()
         else:
+            # Zeroed on both sides, the pixels without a surface give the loss nothing, not even inside the
+            # SSIM windows of their surface neighbours: the fit is the same whatever they show, as psnr_surface.
+            rgb, target = rgb * surface[..., None], target * surface[..., None]
             l1 = (rgb - target).abs().mean(dim=-1)[surface].sum() / surface.sum().clamp(min=1)
         ssim_value = mean_ssim(rgb.permute(0, 3, 1, 2), target.permute(0, 3, 1, 2), surface)
         loss = (1 - config.ssim_lambda) * l1 + config.ssim_lambda * (1 - ssim_value)

@@ -281,12 +281,19 @@ def lpips(pred, target) -> float:
     return float(lpips_per_image(pred, target).mean())
 
 
+def surface_pixels(depth):
+    """(..., H, W) bool: the pixels with a surface within the sensor range (depth > 0). The others read black
+    (beyond the range, through openings): the fit's `rgb_loss_pixels=surface` leaves them out of its colour
+    loss and scoring's `no_surface` class is them, by this one rule. numpy in, numpy out; torch in, torch out."""
+    return depth > 0
+
+
 def pixel_classes(gt_depth, observed_mask) -> dict[str, np.ndarray]:
     """{"observed", "unseen_surface", "no_surface"}: (V, H, W) bool masks that partition the pixels:
     a surface some episode view saw (`observed_mask`), a surface none saw, or no surface (GT depth 0:
     window panes, beyond range; never "observed", whatever the mask says)."""
     gt_depth = _to_float(gt_depth).numpy()  # numpy or torch (any device)
-    no_surface = (gt_depth <= 0).reshape(-1, *gt_depth.shape[-2:])
+    no_surface = ~surface_pixels(gt_depth).reshape(-1, *gt_depth.shape[-2:])
     observed = np.broadcast_to(_to_float(observed_mask).numpy() > 0, no_surface.shape) & ~no_surface
     return {"observed": observed, "unseen_surface": ~observed & ~no_surface, "no_surface": no_surface}
 

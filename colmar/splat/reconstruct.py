@@ -221,6 +221,10 @@ def reconstruct_episode(episode: str | Path, out: str | Path, backend: str = "au
         metrics["psnr_surface"] = psnr(rendered, test.rgb, ~classes["no_surface"])
         result = {**{key: round(float(value), 4) for key, value in metrics.items()},
                   "unseen_error_pct": round(100 * shares["squared_error"]["unseen_surface"], 1),
+                  # how the fit treated the pixels without a surface: "all" taught them black, as `psnr` scores
+                  # them; "surface" left them out, as `psnr_surface` does
+                  "rgb_loss_pixels": config.rgb_loss_pixels,
+                  "no_surface_pixel_pct": round(100 * shares["pixels"]["no_surface"], 2),
                   "train_psnr": round(train_psnr, 4), "nearest_view_m": round(float(nearest.mean()), 3),
                   "psnr_by_nearest_view": psnr_by_distance_band(per_view, nearest),
                   "gaussians": int(len(params["means"])), "gaussian_budget": stats["gaussian_budget"],
