@@ -108,3 +108,36 @@ def test_supersample_must_be_odd():
     renderer = MeshRenderer(mesh.vertices, mesh.faces, mesh.visual.vertex_colors)
     with np.testing.assert_raises_regex(ValueError, "odd positive integer"):
         renderer.render(PinholeCamera(8, 8), extrinsic_matrix(Pose(0.0, 0.0, 1.5, 0.0))[None], supersample=2)
+
+
+_COUNT_THREADS_AFTER_RENDERS = """
+import os
+import numpy as np
+import trimesh
+from colmar.geometry import PinholeCamera
+from colmar.sensing import MeshRenderer
+box = trimesh.creation.box((4, 4, 3))
+renderer = MeshRenderer(box.vertices, box.faces, np.full((len(box.vertices), 3), 128, np.uint8))
+for _ in range(50):
+    renderer.render(PinholeCamera(64, 64, 90.0, 8.0), np.stack([np.eye(4)] * 4))
+renderer.distance(np.zeros((1000, 3)))
+print(len(os.listdir("/proc/self/task")))
+"""
+
+
+def test_ray_casts_take_no_more_threads_than_omp_num_threads(monkeypatch):
+    """Open3D casts on TBB, which ignores OMP_NUM_THREADS: capped by it, a process told one thread (a Ray
+    worker reserved one CPU) casts on its own thread and starts no pool beside it."""
+    import os
+    import subprocess
+    import sys
+
+    from colmar.sensing.renderer import raycast_threads
+
+    environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    threads = subprocess.run([sys.executable, "-c", _COUNT_THREADS_AFTER_RENDERS], env=environment, check=True,
+                             capture_output=True, text=True).stdout.split()[-1]
+    assert threads == "1"
+    for value, expected in (("3", 3), ("", 0), ("auto", 0), ("0", 0)):
+        monkeypatch.setenv("OMP_NUM_THREADS", value)
+        assert raycast_threads() == expected

@@ -2,16 +2,30 @@
 
 All cameras of one call are cast in a single `RaycastingScene.cast_rays`, which
 Open3D parallelises internally; per-camera calls would pay the dispatch cost N times.
+
+Open3D casts on a TBB pool, which ignores OMP_NUM_THREADS and takes every core: a Ray
+rollout worker reserved one core ran a second, TBB thread in CastRays beside its main one
+(py-spy and gdb on a training run's workers: ~15 % of the main thread's CPU, partly spent
+spinning in sched_yield), so two workers on two cores contended. `raycast_threads` caps
+the casts by OMP_NUM_THREADS too (Ray sets it to an actor's CPUs): one knob for every pool.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 import open3d as o3d
 
 from colmar.geometry import PinholeCamera
+
+
+def raycast_threads() -> int:
+    """Threads of Open3D's ray casts: OMP_NUM_THREADS when set (a positive integer), else 0 (Open3D's choice,
+    every core)."""
+    value = os.environ.get("OMP_NUM_THREADS", "")
+    return int(value) if value.isdigit() and int(value) > 0 else 0
 
 
 class MeshRenderer:
@@ -25,6 +39,7 @@ class MeshRenderer:
         self.vertex_colors = (colors[:, :3].astype(np.float32) / 255.0) if colors.dtype == np.uint8 else colors[:, :3].astype(np.float32)
         self.raycasting_scene = o3d.t.geometry.RaycastingScene()
         self.raycasting_scene.add_triangles(o3d.core.Tensor(self.vertices), o3d.core.Tensor(self.triangles))
+        self.threads = raycast_threads()
 
     def rays(self, camera: PinholeCamera, extrinsics: np.ndarray) -> np.ndarray:
         """(N, H, W, 6) float32 rays: camera centre and the unnormalised direction R^T K^-1 [u+.5, v+.5, 1]."""
@@ -47,7 +62,7 @@ class MeshRenderer:
         if supersample != 1:
             return self._render_supersampled(camera, extrinsics, with_color, supersample)
         rays = self.rays(camera, extrinsics)
-        hits = self.raycasting_scene.cast_rays(o3d.core.Tensor(rays))
+        hits = self.raycasting_scene.cast_rays(o3d.core.Tensor(rays), nthreads=self.threads)
         depth = hits["t_hit"].numpy()
         valid = np.isfinite(depth) & (depth <= camera.max_range)
         depth = np.where(valid, depth, 0.0).astype(np.float32)
@@ -79,9 +94,9 @@ class MeshRenderer:
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Unsigned distance (M,) from each point to the mesh surface."""
         query = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3))
-        return self.raycasting_scene.compute_distance(query).numpy()
+        return self.raycasting_scene.compute_distance(query, nthreads=self.threads).numpy()
 
     def first_hit(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Ray parameter t (M,) of the first hit along origin + t*direction, inf where none."""
         rays = np.concatenate([origins, directions], axis=-1).astype(np.float32).reshape(-1, 6)
-        return self.raycasting_scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+        return self.raycasting_scene.cast_rays(o3d.core.Tensor(rays), nthreads=self.threads)["t_hit"].numpy()

@@ -23,6 +23,7 @@ def reference_agent_steps(vertices, triangles, poses, width, height, hfov_deg, m
     import open3d as o3d
 
     from colmar.geometry import PinholeCamera, extrinsic_matrices
+    from colmar.sensing.renderer import raycast_threads
 
     camera = PinholeCamera(width, height, hfov_deg, max_range)
     intrinsic = o3d.core.Tensor(camera.intrinsic)
@@ -35,7 +36,7 @@ def reference_agent_steps(vertices, triangles, poses, width, height, hfov_deg, m
 
     def agent_step(extrinsic):
         rays = scene.create_rays_pinhole(intrinsic, extrinsic, width, height)
-        t_hit = scene.cast_rays(rays)["t_hit"].numpy()
+        t_hit = scene.cast_rays(rays, nthreads=raycast_threads())["t_hit"].numpy()
         depth = o3d.t.geometry.Image(o3d.core.Tensor(np.where(np.isfinite(t_hit) & (t_hit <= max_range), t_hit, 0.0)
                                                       .astype(np.float32)))
         blocks = grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, 1.0, max_range, trunc_voxels)
