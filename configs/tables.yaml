@@ -33,7 +33,7 @@ tables:
   - name: ablations
     title: "Ablations (pure PPO, one schedule)"
     note: "Every variant trained with configs/ablations/base.yaml's schedule (the shipped recipe without the planner hint, 60 updates, 1 training seed) and one factor changed (configs/ablations/*.yaml); each acts as trained: by sampling, without the action mask (the penalties' effect on collisions must be able to show). Kept in docs/runs/ablations/."
-    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop", "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus", "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage", "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties"]
+    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop", "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus", "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage", "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties", "ckpt:docs/runs/ablations/local-only/policy.pt@local-only", "ckpt:docs/runs/ablations/global-only/policy.pt@global-only"]
     scenes: procedural-eval:8
     agents: [2]
     budgets: [100]
@@ -105,3 +105,13 @@ claims:
     better: "ckpt:docs/runs/ablations/base/policy.pt@full"
     worse: "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties"
     metric: collision_rate
+  - table: ablations
+    claim: "local + global inputs beat local inputs alone"
+    paper: "local + global beats either alone"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/local-only/policy.pt@local-only"
+  - table: ablations
+    claim: "local + global inputs beat the global map alone"
+    paper: "local + global beats either alone"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/global-only/policy.pt@global-only"
