@@ -22,6 +22,15 @@ DEFAULT_SCENES = ("procedural:7:rooms=1", "procedural:7:rooms=2", "procedural:7:
                   "../shared/scenes/living-room.ply:up=y", "../shared/scenes/bathroom.ply:up=y")
 
 
+def _available(spec: str) -> bool:
+    """A default scene is measured where it is present (the shared rooms sit beside the repository)."""
+    path = spec.split(":")[0]
+    if spec.startswith("procedural") or Path(path).exists():
+        return True
+    print(f"skipping {spec}: {path} not found", flush=True)
+    return False
+
+
 def rooms_of(source) -> int:
     return source.rooms or 1
 
@@ -69,7 +78,7 @@ def run_splat_scaling_benchmark(args) -> int:
         raise ColmarError(f"--parallel {args.parallel}: at least one fit at a time")
     if args.budget_per_room < 1:
         raise ColmarError(f"--budget-per-room {args.budget_per_room}: at least one step")
-    specs = list(args.scenes or DEFAULT_SCENES)
+    specs = list(args.scenes) if args.scenes else [spec for spec in DEFAULT_SCENES if _available(spec)]
     for spec in specs:
         parse_one_scene(spec, "bench splat-scaling")  # a bad spec stops here, before minutes of work
     out = Path(args.out)
