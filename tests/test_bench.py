@@ -73,3 +73,18 @@ def test_bench_splat_scaling_fits_a_multi_room_episode_to_its_own_views(tmp_path
     assert 0 < row["fit_peak_rss_mib"] <= row["peak_rss_mib"]
     assert json.loads((tmp_path / "out" / "scaling.json").read_text()) == [row]
     assert figure.stat().st_size > 10_000
+
+
+def test_a_spawned_jobs_peak_memory_is_its_own_not_its_parents():
+    """The scaling bench's fits run in spawned processes; getrusage's maxrss survives fork and exec, so each
+    child read at least its parent's RSS (every fit of a run reported the same 2100 MiB). VmHWM starts afresh."""
+    import numpy as np
+
+    from colmar.app.bench.common import on_single_cores
+    from colmar.app.bench.splat_scaling import peak_rss_mib
+
+    held = np.ones(400 * 2**20 // 8)  # 400 MiB touched in this process
+    assert peak_rss_mib() > 400
+    (child,) = on_single_cores([(peak_rss_mib, ())], cores=1)
+    assert 5 < child < 200
+    del held

@@ -51,7 +51,15 @@ def save_frontier_episode(spec: str, folder: Path, agents: int, budget_per_room:
 
 
 def peak_rss_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+    """This process's peak resident memory since it started its program. Linux's VmHWM, which a new program
+    (exec) starts afresh; getrusage's ru_maxrss is kept across fork and exec, so a spawned child would report
+    at least the RSS of the parent that spawned it."""
+    status = Path("/proc/self/status")
+    if status.exists():
+        for line in status.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0  # kB
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux, bytes on macOS
 
 
 def fit_and_measure(episode: str, out: str, iterations: int) -> dict:
