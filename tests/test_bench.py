@@ -65,14 +65,21 @@ def test_bench_splat_scaling_fits_a_multi_room_episode_to_its_own_views(tmp_path
     fresh process on one core. 30 steps reach ~21 dB on these views, 150 ~29 dB."""
     figure = tmp_path / "scaling.png"
     assert main(["bench", "splat-scaling", "--scenes", "procedural:7:rooms=2", "--budget-per-room", "8",
-                 "--iterations", "150", "--out", str(tmp_path / "out"), "--figure", str(figure), "--json"]) == 0
-    (row,) = last_json(capsys.readouterr().out)["scenes"]
+                 "--iterations", "150", "--out", str(tmp_path / "out"), "--figure", str(figure), "--json",
+                 "refine_every=50"]) == 0
+    payload = last_json(capsys.readouterr().out)
+    (row,) = payload["scenes"]
+    assert payload["fit_overrides"] == ["refine_every=50"]
+    assert json.loads((tmp_path / "out" / "fit_0" / "metrics.json").read_text())["fit_config"]["refine_every"] == 50
     assert row["rooms"] == 2 and row["budget"] == 16 and row["views"] == 34
     assert row["train_psnr"] >= 25.0
     assert row["gaussians"] <= row["gaussian_budget"] and row["fit_seconds"] > 0
     assert 0 < row["fit_peak_rss_mib"] <= row["peak_rss_mib"]
     assert json.loads((tmp_path / "out" / "scaling.json").read_text()) == [row]
     assert figure.stat().st_size > 10_000
+    # a fit setting that does not exist stops the bench before any episode, naming it
+    assert main(["bench", "splat-scaling", "--out", str(tmp_path / "bad"), "refine_evry=50"]) == 2
+    assert "refine_evry" in capsys.readouterr().err and not (tmp_path / "bad").exists()
 
 
 def test_a_spawned_jobs_peak_memory_is_its_own_not_its_parents():

@@ -305,6 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
     scaling_bench.add_argument("--out", required=True, help="folder for the episodes, fits and scaling.json")
     scaling_bench.add_argument("--figure", default=None, metavar="PNG", help="draw cost and PSNR against the area")
     scaling_bench.add_argument("--json", action="store_true")
+    scaling_bench.add_argument("overrides", nargs="*", metavar="key=value",
+                               help="fit settings for every fit, as `colmar reconstruct` takes them")
     scaling_bench.set_defaults(handler=_bench_splat_scaling)
 
     reconstruct = commands.add_parser(

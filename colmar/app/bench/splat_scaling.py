@@ -62,7 +62,7 @@ def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux, bytes on macOS
 
 
-def fit_and_measure(episode: str, out: str, iterations: int) -> dict:
+def fit_and_measure(episode: str, out: str, iterations: int, overrides=()) -> dict:
     """The default fit of `episode` in this (fresh, pinned) process, with its peak resident memory: through the
     fit (read when scoring starts) and overall (scoring renders and scores every test view at once)."""
     from colmar.splat.reconstruct import reconstruct_episode
@@ -73,7 +73,8 @@ def fit_and_measure(episode: str, out: str, iterations: int) -> dict:
         if record.get("phase") == "scoring":
             peaks["fit"] = peak_rss_mib()
 
-    result = reconstruct_episode(episode, out, backend="cpu", iterations=iterations, progress=progress)
+    result = reconstruct_episode(episode, out, backend="cpu", iterations=iterations, progress=progress,
+                                 overrides=overrides)
     fit = json.loads((Path(out) / "metrics.json").read_text())["fit"]
     return {**result, "fit_seconds": round(fit["seconds"], 1), "fit_peak_rss_mib": round(peaks["fit"], 1),
             "peak_rss_mib": round(peak_rss_mib(), 1)}
@@ -81,6 +82,7 @@ def fit_and_measure(episode: str, out: str, iterations: int) -> dict:
 
 def run_splat_scaling_benchmark(args) -> int:
     from colmar.scenes.spec import parse_one_scene
+    from colmar.splat.reconstruct import fit_config
 
     if args.parallel < 1:
         raise ColmarError(f"--parallel {args.parallel}: at least one fit at a time")
@@ -88,7 +90,9 @@ def run_splat_scaling_benchmark(args) -> int:
         raise ColmarError(f"--budget-per-room {args.budget_per_room}: at least one step")
     specs = list(args.scenes) if args.scenes else [spec for spec in DEFAULT_SCENES if _available(spec)]
     for spec in specs:
-        parse_one_scene(spec, "bench splat-scaling")  # a bad spec stops here, before minutes of work
+        parse_one_scene(spec, "bench splat-scaling")  # a bad spec or fit setting stops here, before minutes of work
+    overrides = tuple(args.overrides or ())
+    fit_config(args.iterations, None, overrides)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
@@ -100,8 +104,8 @@ def run_splat_scaling_benchmark(args) -> int:
     # Largest first: with fits running side by side, the long ones start early.
     order = sorted(range(len(specs)), key=lambda i: -scenes[i]["mesh_area_m2"])
     print(f"fitting {len(specs)} episodes, {args.parallel} at a time (one core each)", flush=True)
-    fits = on_single_cores([(fit_and_measure, (str(out / f"episode_{i}"), str(out / f"fit_{i}"), args.iterations))
-                            for i in order], cores=args.parallel)
+    fits = on_single_cores([(fit_and_measure, (str(out / f"episode_{i}"), str(out / f"fit_{i}"), args.iterations,
+                                               overrides)) for i in order], cores=args.parallel)
     rows = []
     for i, fit in zip(order, fits):
         rows.append({**scenes[i], **{key: fit[key] for key in (
@@ -117,7 +121,7 @@ def run_splat_scaling_benchmark(args) -> int:
         from colmar.app.bench.figures import scaling_figure
 
         scaling_figure(rows, args.figure)
-    payload = {"scenes": rows, "iterations": args.iterations, "parallel": args.parallel,
+    payload = {"scenes": rows, "iterations": args.iterations, "parallel": args.parallel, "fit_overrides": list(overrides),
                "max_seconds_per_m2_vs_smallest": max(row["seconds_per_m2_vs_smallest"] for row in rows),
                "wall_seconds": round(time.perf_counter() - started, 1), **machine_description()}
     table = [(row["scene"], f"{row['mesh_area_m2']:6.1f} m² mesh, {row['observed_area_m2']:6.1f} m² seen "
