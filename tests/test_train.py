@@ -176,7 +176,7 @@ def test_resume_continues_counters_and_metrics_without_gap_or_duplicate(tmp_path
 
 
 # Everything in a metrics.jsonl line that the learning produced (timings and wall-clock fields aside).
-TIMING = ("time", "seconds", "per_s", "stage_ms/")
+TIMING = ("time", "seconds", "per_s", "stage_ms/", "cores_used")  # what the machine decides, not the learning
 
 
 def learning_figures(rows):
