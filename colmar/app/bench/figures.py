@@ -52,10 +52,11 @@ def scaling_figure(rows: list[dict], path: str | Path) -> Path:
     area = [row["observed_area_m2"] for row in rows]
     figure, axes = plt.subplots(1, 3, figsize=(13, 4))
     for axis, key, label in ((axes[0], "fit_seconds", "fit seconds"), (axes[1], "fit_peak_rss_mib", "peak memory of the fit (MiB)")):
-        values = [row[key] for row in rows]
-        axis.plot(area, values, "o")
+        measured = [(a, row[key]) for a, row in zip(area, rows) if row.get(key) is not None]
+        values = [value for _, value in measured]
+        axis.plot([a for a, _ in measured], values, "o")
         if key == "fit_seconds":  # memory has the imports' fixed offset: proportionality is not its test
-            axis.plot([0, area[-1]], [0, values[0] / area[0] * area[-1]], "--", color="grey",
+            axis.plot([0, area[-1]], [0, values[0] / measured[0][0] * area[-1]], "--", color="grey",
                       label="proportional to the smallest's")
             axis.legend(fontsize=8)
         axis.set_xlabel("observed area (m²)")
