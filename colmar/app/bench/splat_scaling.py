@@ -109,8 +109,8 @@ def run_splat_scaling_benchmark(args) -> int:
     rows = []
     for i, fit in zip(order, fits):
         rows.append({**scenes[i], **{key: fit[key] for key in (
-            "observed_area_m2", "gaussian_budget", "gaussians", "views", "fit_seconds", "seconds", "fit_peak_rss_mib", "peak_rss_mib",
-            "train_psnr", "psnr", "psnr_surface", "ssim", "lpips", "depth_l1_cm")}})
+            "observed_area_m2", "gaussian_budget", "gaussians", "views", "fit_seconds", "seconds", "fit_peak_rss_mib",
+            "peak_rss_mib", "train_psnr", "psnr", "psnr_surface", "ssim", "lpips", "depth_l1_cm")}})
     rows.sort(key=lambda row: specs.index(row["spec"]))
     smallest = min(rows, key=lambda row: row["observed_area_m2"])
     for row in rows:  # cost per observed m², relative to the smallest scene's: <= 1 is at most linear
@@ -121,7 +121,8 @@ def run_splat_scaling_benchmark(args) -> int:
         from colmar.app.bench.figures import scaling_figure
 
         scaling_figure(rows, args.figure)
-    payload = {"scenes": rows, "iterations": args.iterations, "parallel": args.parallel, "fit_overrides": list(overrides),
+    payload = {"scenes": rows, "iterations": args.iterations, "parallel": args.parallel,
+               "fit_overrides": list(overrides),
                "max_seconds_per_m2_vs_smallest": max(row["seconds_per_m2_vs_smallest"] for row in rows),
                "wall_seconds": round(time.perf_counter() - started, 1), **machine_description()}
     table = [(row["scene"], f"{row['mesh_area_m2']:6.1f} m² mesh, {row['observed_area_m2']:6.1f} m² seen "
