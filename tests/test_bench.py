@@ -88,7 +88,7 @@ def test_a_spawned_jobs_peak_memory_is_its_own_not_its_parents():
     import numpy as np
 
     from colmar.app.bench.common import on_single_cores
-    from colmar.app.bench.splat_scaling import peak_rss_mib
+    from colmar.app.bench.common import peak_rss_mib
 
     held = np.ones(400 * 2**20 // 8)  # 400 MiB touched in this process
     assert peak_rss_mib() > 400

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import os
 import platform
+import resource
 import sys
 import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -76,6 +78,18 @@ def median_ms(function: Callable[[], object], repeats: int) -> float:
         function()
         samples.append(time.perf_counter() - start)
     return 1000.0 * float(np.median(samples))
+
+
+def peak_rss_mib() -> float:
+    """This process's peak resident memory since it started its program. Linux's VmHWM, which a new program
+    (exec) starts afresh; getrusage's ru_maxrss is kept across fork and exec, so a spawned child would report
+    at least the RSS of the parent that spawned it."""
+    status = Path("/proc/self/status")
+    if status.exists():
+        for line in status.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0  # kB
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux, bytes on macOS
 
 
 def machine_description() -> dict:

@@ -9,12 +9,11 @@ time per agent-step) compares like with like.
 
 from __future__ import annotations
 
-import resource
 import time
 
 import numpy as np
 
-from colmar.app.bench.common import limit_threads, machine_description, report
+from colmar.app.bench.common import limit_threads, machine_description, peak_rss_mib, report
 
 
 def reference_agent_steps(vertices, triangles, poses, width, height, hfov_deg, max_range, voxel_size,
@@ -77,7 +76,7 @@ def run_env_benchmark(args) -> int:
                                           grid.voxel_size, grid.block_resolution, grid.trunc_voxels)
     payload = {"agent_steps_per_s": round(1.0 / step_seconds, 2), "step_ms": round(1000 * step_seconds, 3),
                "floor_ms": round(1000 * floor_seconds, 3), "floor_ratio": round(step_seconds / floor_seconds, 3),
-               "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
+               "peak_rss_mb": round(peak_rss_mib(), 1),
                "agents": config.num_agents, "steps": env.step_count, "scene": env.scene.name,
                "resolution": sensor.width, "voxel_size": grid.voxel_size, "threads": args.threads,
                **machine_description()}

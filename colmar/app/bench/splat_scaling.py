@@ -11,11 +11,10 @@ the smallest one's (the baseline measured in the same run): <= 1 is at most line
 from __future__ import annotations
 
 import json
-import resource
 import time
 from pathlib import Path
 
-from colmar.app.bench.common import machine_description, on_single_cores, report
+from colmar.app.bench.common import machine_description, on_single_cores, peak_rss_mib, report
 from colmar.errors import ColmarError
 
 DEFAULT_SCENES = ("procedural:7:rooms=1", "procedural:7:rooms=2", "procedural:7:rooms=4", "procedural:7:rooms=6",
@@ -48,18 +47,6 @@ def save_frontier_episode(spec: str, folder: Path, agents: int, budget_per_room:
     row = run_episode("frontier", [source], config, seed, save_episode=folder)
     return {"spec": spec, "scene": row["scene"], "rooms": rooms_of(source), "budget": budget,
             "coverage": row["coverage"], "mesh_area_m2": round(float(source.load().mesh.area), 1)}
-
-
-def peak_rss_mib() -> float:
-    """This process's peak resident memory since it started its program. Linux's VmHWM, which a new program
-    (exec) starts afresh; getrusage's ru_maxrss is kept across fork and exec, so a spawned child would report
-    at least the RSS of the parent that spawned it."""
-    status = Path("/proc/self/status")
-    if status.exists():
-        for line in status.read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024.0  # kB
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux, bytes on macOS
 
 
 def fit_and_measure(episode: str, out: str, iterations: int, overrides=()) -> dict:
