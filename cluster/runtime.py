@@ -16,11 +16,11 @@ import time
 import ray
 from ray.exceptions import ActorDiedError, ActorUnavailableError, RayActorError
 
+from cluster.affinity import claim_cores
 from cluster.session import connect, connection_error
-from colmar.config import from_dict, to_dict
+from colmar.config import to_dict
 from colmar.errors import ClusterLost
 from colmar.train.config import ExperimentConfig
-from colmar.train.rollouts import RolloutCollector
 from colmar.train.trainer import Collection
 
 WORKER_FAILURES = (RayActorError, ActorDiedError, ActorUnavailableError)
@@ -29,6 +29,13 @@ WORKER_FAILURES = (RayActorError, ActorDiedError, ActorUnavailableError)
 @ray.remote(max_restarts=-1, max_task_retries=0)
 class RolloutWorker:
     def __init__(self, config: dict, worker_index: int):
+        # The cores first: Open3D sizes its thread pool from them when it is imported (cluster/affinity.py),
+        # so nothing that imports it is a global this class's pickled methods would pull in before this line.
+        self.cores = claim_cores(config["train"]["worker_cpus"]) if config["train"]["pin_workers"] else []
+        from colmar.config import from_dict
+        from colmar.train.config import ExperimentConfig
+        from colmar.train.rollouts import RolloutCollector
+
         self.collector = RolloutCollector(from_dict(ExperimentConfig, config), worker_index)
 
     def collect(self, weights, version: int, steps: int):
@@ -44,7 +51,8 @@ class RolloutWorker:
 
     def where(self) -> dict:
         context = ray.get_runtime_context()
-        return {"node_id": context.get_node_id(), "pid": os.getpid()}
+        return {"node_id": context.get_node_id(), "pid": os.getpid(), "cores": self.cores,
+                "threads": len(os.listdir(f"/proc/{os.getpid()}/task")) if os.path.isdir("/proc") else None}
 
 
 class RayWorkerPool:

@@ -52,6 +52,7 @@ train:
   seed: 0
   device: auto
   worker_cpus: 1.0
+  pin_workers: true
   torch_threads: 1
   learner_threads: 0
   checkpoint_every: 10

@@ -77,6 +77,10 @@ def test_bench_splat_scaling_fits_a_multi_room_episode_to_its_own_views(tmp_path
     assert 0 < row["fit_peak_rss_mib"] <= row["peak_rss_mib"]
     assert json.loads((tmp_path / "out" / "scaling.json").read_text()) == [row]
     assert figure.stat().st_size > 10_000
+    # the finished result is not replaced by a repeated command, only with --overwrite
+    assert main(["bench", "splat-scaling", "--out", str(tmp_path / "out")]) == 2
+    assert "already holds a result (scaling.json); pass --overwrite" in capsys.readouterr().err
+    assert json.loads((tmp_path / "out" / "scaling.json").read_text()) == [row]
     # a fit setting that does not exist stops the bench before any episode, naming it
     assert main(["bench", "splat-scaling", "--out", str(tmp_path / "bad"), "refine_evry=50"]) == 2
     assert "refine_evry" in capsys.readouterr().err and not (tmp_path / "bad").exists()

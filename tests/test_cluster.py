@@ -37,8 +37,12 @@ def read_metrics(run_dir):
 
 
 @pytest.fixture
-def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, namespace="colmar")
+def local_ray(tmp_path_factory):
+    """A local Ray whose workers claim their cores among themselves (cluster/affinity.py), not against a
+    training that may run beside the tests."""
+    core_locks = tmp_path_factory.mktemp("core-locks")
+    ray.init(num_cpus=2, include_dashboard=False, namespace="colmar",
+             runtime_env={"env_vars": {"COLMAR_CORE_LOCK_DIR": str(core_locks)}})
     yield
     ray.shutdown()
 
@@ -46,7 +50,11 @@ def local_ray():
 def test_local_two_worker_training_writes_checkpoints_and_metrics(local_ray, tmp_path):
     config = ci_config()
     pool = RayWorkerPool(config)
-    assert len({where["pid"] for where in pool.locations()}) == 2
+    locations = pool.locations()
+    assert len({where["pid"] for where in locations}) == 2
+    if len(os.sched_getaffinity(0)) >= 2:  # each on a core of its own (train.pin_workers)
+        claims = [where["cores"] for where in locations]
+        assert all(len(claim) == 1 for claim in claims) and claims[0] != claims[1]
     Trainer(config, tmp_path / "run", pool=pool).run(show_progress=False)
     rows = read_metrics(tmp_path / "run")
     assert [row["iteration"] for row in rows] == [1, 2, 3, 4]

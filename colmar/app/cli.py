@@ -304,6 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     scaling_bench.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
     scaling_bench.add_argument("--out", required=True, help="folder for the episodes, fits and scaling.json")
     scaling_bench.add_argument("--figure", default=None, metavar="PNG", help="draw cost and PSNR against the area")
+    _add_overwrite_flag(scaling_bench, "a scaling run in --out (its episodes, fits and scaling.json)")
     scaling_bench.add_argument("--json", action="store_true")
     scaling_bench.add_argument("overrides", nargs="*", metavar="key=value",
                                help="fit settings for every fit, as `colmar reconstruct` takes them")
@@ -730,6 +731,7 @@ def _bench_splat(args) -> int:
 def _bench_splat_scaling(args) -> int:
     from colmar.app.bench.splat_scaling import run_splat_scaling_benchmark
 
+    _check_output_folder(args.out, "--out", "scaling.json", args.overwrite)
     return run_splat_scaling_benchmark(args)
 
 
