@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import os
 import re
 import types
 import typing
@@ -224,7 +225,11 @@ def _blame(key: str, override_of: dict[str, str], source: str) -> str:
 
 
 def save_config(config, path: str | Path) -> None:
-    Path(path).write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
+    """Written whole or not at all (a temp file renamed over `path`): a run resumes from this file."""
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
+    os.replace(partial, path)
 
 
 def describe(cls, prefix: str = "", instance=None) -> list[tuple[str, str, str]]:

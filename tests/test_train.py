@@ -5,6 +5,7 @@ from pathlib import Path
 
 import pytest
 import torch
+import yaml
 
 from colmar.app.cli import main
 from colmar.config import load_config
@@ -216,6 +217,10 @@ def test_resuming_a_finished_run_says_there_is_nothing_to_train(tmp_path, capsys
     assert f"{run_dir}: already at iteration 2 of 2, nothing to train (`--iterations N` trains on to N)" in captured.err
     assert "(iteration 2, 64 agent-steps)" in captured.out
     assert [row["iteration"] for row in read_metrics(run_dir)] == [1, 2]
+    # trained on with --iterations: the run's config.yaml says what it now follows
+    assert main(["train", "--resume", str(run_dir), "--workers", "0", "--quiet", "--iterations", "3"]) == 0
+    assert [row["iteration"] for row in read_metrics(run_dir)] == [1, 2, 3]
+    assert yaml.safe_load((run_dir / "config.yaml").read_text())["train"]["iterations"] == 3
 
 
 def test_bad_checkpoints_give_clear_errors(tmp_path):

@@ -168,6 +168,7 @@ class Trainer:
         kept = [line for line in metrics.read_text().splitlines()
                 if line.strip() and json.loads(line)["iteration"] <= self.iteration]
         metrics.write_text("".join(line + "\n" for line in kept))
+        save_config(self.config, self.run_dir / "config.yaml")  # what a resume overrides (--iterations) it now follows
 
     def _init_weights(self, path: str) -> None:
         weights = ckpt.load_checkpoint(path)["learner"]["model"]
