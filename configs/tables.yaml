@@ -46,6 +46,39 @@ tables:
     agents: [4]
     budgets: [100]
     seeds: 3
+  - name: cooperation-seed1
+    title: "Cooperative vs non-cooperative, second training seed (pure PPO, the ablations' schedule)"
+    note: "configs/ablations/base.yaml and noncoop.yaml trained again with train.seed=1 (docs/runs/ablations/base-s1, noncoop-s1); each acts as trained: by sampling, without the action mask, as the seed-0 rows of the ablations and cooperation-n4 tables."
+    methods: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1", "ckpt:docs/runs/ablations/noncoop-s1/policy.pt@noncoop-s1"]
+    scenes: procedural-eval:8
+    agents: [2, 4]
+    budgets: [100]
+    seeds: 3
+  - name: cooperation-400
+    title: "Cooperative vs non-cooperative at 400 updates (pure PPO)"
+    note: "The full model at 400 updates is the hint-free twin (docs/runs/colmar-nohint/, configs/colmar.yaml with policy.hint=none, trained at N = 2); noncoop-400 is the ablations' noncoop.yaml continued from its 60-update checkpoint to the same 400 updates (trained at N = 1), run by each agent of the team on its own. Both sample with the action mask, as the twin was first evaluated."
+    methods: ["ckpt:docs/runs/colmar-nohint/policy.pt@full-400", "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"]
+    scenes: procedural-eval:8
+    agents: [2, 4]
+    budgets: [100]
+    seeds: 3
+    overrides: [action_mask=true]
+  - name: scaling-agents
+    title: "Team size: the shipped policy at N = 1, 2, 4 (T = 100)"
+    note: "The same shipped checkpoint (trained at N = 2) and the frontier planner, for teams of 1, 2 and 4 agents."
+    methods: [frontier, colmar]
+    scenes: procedural-eval:8
+    agents: [1, 2, 4]
+    budgets: [100]
+    seeds: 3
+  - name: scaling-budget
+    title: "Budget: the shipped policy at T = 50 and 200 (N = 2; T = 100 is the main table)"
+    note: "The same shipped checkpoint (trained at T = 100) and the frontier planner, with half and twice the steps."
+    methods: [frontier, colmar]
+    scenes: procedural-eval:8
+    agents: [2]
+    budgets: [50, 200]
+    seeds: 3
 claims:
   - table: main
     claim: "COLMAR beats the frontier baseline"
@@ -115,3 +148,49 @@ claims:
     paper: "local + global beats either alone"
     better: "ckpt:docs/runs/ablations/base/policy.pt@full"
     worse: "ckpt:docs/runs/ablations/global-only/policy.pt@global-only"
+  - table: cooperation-seed1
+    claim: "cooperative training beats a single-agent policy shared at test, pure PPO, training seed 1 (N = 2)"
+    paper: "80.9 vs 73.8 % coverage"
+    better: "ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"
+    worse: "ckpt:docs/runs/ablations/noncoop-s1/policy.pt@noncoop-s1"
+  - table: cooperation-seed1
+    claim: "cooperative training beats a single-agent policy shared at test, pure PPO, training seed 1 (N = 4)"
+    paper: "80.9 vs 73.8 % coverage (their N)"
+    better: "ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"
+    worse: "ckpt:docs/runs/ablations/noncoop-s1/policy.pt@noncoop-s1"
+    agents: 4
+  - table: cooperation-400
+    claim: "cooperative training beats a single-agent policy shared at test, pure PPO at 400 updates (N = 2)"
+    paper: "80.9 vs 73.8 % coverage"
+    better: "ckpt:docs/runs/colmar-nohint/policy.pt@full-400"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+  - table: cooperation-400
+    claim: "cooperative training beats a single-agent policy shared at test, pure PPO at 400 updates (N = 4)"
+    paper: "80.9 vs 73.8 % coverage (their N)"
+    better: "ckpt:docs/runs/colmar-nohint/policy.pt@full-400"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+    agents: 4
+  - table: scaling-agents
+    claim: "COLMAR beats the frontier baseline with one agent"
+    paper: "(the paper reports no team-size sweep against frontier)"
+    better: colmar
+    worse: frontier
+    agents: 1
+  - table: scaling-agents
+    claim: "COLMAR beats the frontier baseline with a team of 4"
+    paper: "(the paper reports no team-size sweep against frontier)"
+    better: colmar
+    worse: frontier
+    agents: 4
+  - table: scaling-budget
+    claim: "COLMAR beats the frontier baseline at half the budget (T = 50)"
+    paper: "(the paper reports no budget sweep against frontier)"
+    better: colmar
+    worse: frontier
+    budget: 50
+  - table: scaling-budget
+    claim: "COLMAR beats the frontier baseline at twice the budget (T = 200)"
+    paper: "(the paper reports no budget sweep against frontier)"
+    better: colmar
+    worse: frontier
+    budget: 200

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from colmar.app.cli import main
-from colmar.eval.intervals import interval_estimates, separation
+from colmar.errors import ColmarError
+from colmar.eval.intervals import difference_verdict, interval_estimates, paired_difference, separation
 from colmar.eval.preset import Claim, claim_line, load_preset
 from conftest import one_line_error, shared_scene, tiny_checkpoint
 
@@ -38,7 +39,8 @@ def test_intervals_separate_only_when_the_scores_do():
     by = {e["method"]: e for e in interval_estimates(few + many, ["few", "many"], "collision_rate")}
     assert separation(by["many"], by["few"]) == "worse"
     claim = Claim(table="t", claim="few collide less", better="few", worse="many", metric="collision_rate", budget=10)
-    assert claim_line(claim, few + many).endswith("difference -0.335: **holds**")  # a rate keeps its decimals
+    assert claim_line(claim, few + many).endswith(
+        "paired difference -0.335 [-0.370, -0.300] over 4 episodes: **holds**")  # a rate keeps its decimals
     # the same scores give the same intervals, wherever and with whatever else they are computed, and
     # numpy's global generator is left as it was
     state = np.random.get_state()[1].copy()
@@ -48,11 +50,37 @@ def test_intervals_separate_only_when_the_scores_do():
     assert separation(one["b"], one["a"]) == "overlap"  # one episode each: no interval, no difference shown
 
 
+def test_a_paired_difference_finds_what_overlapping_intervals_hide():
+    """Scenes differ far more than the methods do (as held-out scenes do): the methods' intervals overlap, but
+    `ahead` is better on every episode by 1-2 points, which the per-episode difference shows."""
+    behind = rows("behind", [[20, 50, 80, 35], [22, 48, 79, 37], [21, 51, 82, 33]])
+    ahead = rows("ahead", [[value + 1 + (seed + scene) % 2 for scene, value in enumerate(per_scene)]
+                           for seed, per_scene in enumerate([[20, 50, 80, 35], [22, 48, 79, 37], [21, 51, 82, 33]])])
+    estimates = {e["method"]: e for e in interval_estimates(ahead + behind, ["ahead", "behind"])}
+    assert separation(estimates["ahead"], estimates["behind"]) == "overlap"
+    difference = paired_difference(ahead, behind)
+    assert difference["mean"] == pytest.approx(1.5) and 1.0 <= difference["mean_low"] < 1.5 < difference["mean_high"] <= 2.0
+    assert difference_verdict(difference) == "better" and difference_verdict(paired_difference(behind, ahead)) == "worse"
+    claim = Claim(table="t", claim="ahead beats behind", better="ahead", worse="behind", budget=10)
+    line = claim_line(claim, ahead + behind)
+    assert "paired difference +1.5 [" in line and line.endswith("over 12 episodes: **holds**")
+    # a difference that changes sign from episode to episode holds 0
+    mixed = rows("mixed", [[value + (1 if (seed + scene) % 2 else -1) for scene, value in enumerate(per_scene)]
+                           for seed, per_scene in enumerate([[20, 50, 80, 35], [22, 48, 79, 37], [21, 51, 82, 33]])])
+    assert difference_verdict(paired_difference(mixed, behind)) == "overlap"
+    assert claim_line(Claim(table="t", claim="c", better="mixed", worse="behind", budget=10), mixed + behind).endswith(
+        "**inconclusive** (its 95 % interval holds 0)")
+    with pytest.raises(ColmarError, match="same scene x seed episodes"):
+        paired_difference(ahead, behind[:-1])
+
+
 def test_the_paper_preset_names_files_that_are_kept(monkeypatch):
     shared_scene("living-room.ply")  # the transfer table's rooms: skipped where ../shared is absent
     monkeypatch.chdir(ROOT)  # its paths are relative to the repository root, where `make tables` runs
     preset = load_preset(ROOT / "configs" / "tables.yaml")
-    assert [t.name for t in preset.tables] == ["main", "transfer", "cooperation", "ablations", "cooperation-n4"]
+    assert [t.name for t in preset.tables] == ["main", "transfer", "cooperation", "ablations", "cooperation-n4",
+                                               "cooperation-seed1", "cooperation-400", "scaling-agents",
+                                               "scaling-budget"]
     for table in preset.tables:
         for method in table.methods:
             if method.startswith("ckpt:"):

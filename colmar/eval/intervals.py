@@ -1,5 +1,7 @@
 """95 % bootstrap confidence intervals of an evaluation's scores, by rliable (Agarwal et al. 2021): the mean
-and the interquartile mean (IQM) per method x N x T, and whether two methods' intervals separate.
+and the interquartile mean (IQM) per method x N x T, whether two methods' intervals separate, and the interval
+of their paired difference (every method of an evaluation runs the same scene x seed episodes from the same
+start poses, so the per-episode difference removes what the scenes share: a paired test).
 
 Scores form a [seeds, scenes] matrix per method. The bootstrap resamples the seeds within each scene
 (rliable's stratified bootstrap) and the scenes too (`task_bootstrap`): held-out scenes are themselves a
@@ -24,9 +26,10 @@ HIGHER_IS_BETTER = {"coverage": True, "coverage_all": True, "accuracy": True, "c
                     "collision_rate": False, "coverage_auc": True}
 
 
-def score_matrix(rows: Sequence[dict], metric: str) -> np.ndarray:
-    """[seeds, scenes] of one method x N x T's rows; every scene must have the same seeds."""
-    scenes = list(dict.fromkeys(row["scene"] for row in rows))
+def score_matrix(rows: Sequence[dict], metric: str, scenes: Sequence[str] | None = None) -> np.ndarray:
+    """[seeds, scenes] of one method x N x T's rows (scenes in `scenes`' order, or as first met); every scene
+    must have the same seeds."""
+    scenes = list(scenes) if scenes is not None else list(dict.fromkeys(row["scene"] for row in rows))
     seeds = sorted({row["seed"] for row in rows})
     by_key = {(row["scene"], row["seed"]): float(row[metric]) for row in rows}
     missing = [(scene, seed) for scene in scenes for seed in seeds if (scene, seed) not in by_key]
@@ -73,6 +76,31 @@ def interval_estimates(rows: Sequence[dict], methods: Sequence[str], metric: str
                               ("mean", mean), ("mean_low", mean_low), ("mean_high", mean_high),
                               ("iqm", iqm), ("iqm_low", iqm_low), ("iqm_high", iqm_high))}})
     return estimates
+
+
+def paired_difference(first_rows: Sequence[dict], second_rows: Sequence[dict], metric: str = "coverage",
+                      reps: int = BOOTSTRAP_REPS) -> dict:
+    """The mean over episodes of `first` minus `second` on the same episode (scene, seed), with its 95 %
+    interval by the same bootstrap as the methods' own; both must have run the same episodes."""
+    from rliable import library, metrics
+
+    episodes = {(row["scene"], row["seed"]) for row in first_rows}
+    if episodes != {(row["scene"], row["seed"]) for row in second_rows}:
+        raise ColmarError("a paired difference needs the two methods on the same scene x seed episodes")
+    scenes = list(dict.fromkeys(row["scene"] for row in first_rows))
+    scores = score_matrix(first_rows, metric, scenes) - score_matrix(second_rows, metric, scenes)
+    point, interval = _seeded_interval_estimates(library, metrics, scores, reps)
+    return {"metric": metric, "episodes": int(scores.size), "mean": round(float(point["scores"][0]), 4),
+            "mean_low": round(float(interval["scores"][0][0]), 4),
+            "mean_high": round(float(interval["scores"][1][0]), 4)}
+
+
+def difference_verdict(difference: dict) -> str:
+    """'better', 'worse' or 'overlap': whether a paired difference's 95 % interval lies above 0, below it or
+    holds it, in the metric's own direction; one episode has no interval."""
+    if difference["episodes"] < 2 or difference["mean_low"] <= 0 <= difference["mean_high"]:
+        return "overlap"
+    return "better" if (difference["mean_low"] > 0) == HIGHER_IS_BETTER[difference["metric"]] else "worse"
 
 
 def separation(first: dict, second: dict) -> str:

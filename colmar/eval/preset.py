@@ -13,7 +13,8 @@ from typing import Sequence
 from colmar.config import load_config, option
 from colmar.env import EnvConfig
 from colmar.errors import ColmarError, ConfigError
-from colmar.eval.intervals import HIGHER_IS_BETTER, interval_estimates, interval_text, metric_digits, separation
+from colmar.eval.intervals import (HIGHER_IS_BETTER, difference_verdict, interval_estimates, interval_text,
+                                   metric_digits, paired_difference)
 from colmar.eval.plan import parse_agents, parse_budgets, parse_methods, parse_scenes
 
 VERDICTS = {"better": "holds", "worse": "does not hold", "overlap": "inconclusive"}
@@ -91,13 +92,20 @@ def load_preset(path: str | Path) -> TablesPreset:
 
 
 def claim_line(claim: Claim, rows: Sequence[dict]) -> str:
-    """One line: the claim, the paper's figures, ours with 95 % intervals, and the verdict."""
-    chosen = [row for row in rows if row["method"] in (claim.better, claim.worse)
-              and row["agents"] == claim.agents and row["budget"] == claim.budget]
-    better, worse = interval_estimates(chosen, [claim.better, claim.worse], claim.metric)
-    verdict = VERDICTS[separation(better, worse)]
+    """One line: the claim, the paper's figures, ours with 95 % intervals, the paired difference with its
+    interval, and the verdict, which the paired difference decides (the two methods ran the same episodes)."""
+    def chosen(method: str) -> list[dict]:
+        return [row for row in rows if row["method"] == method and row["agents"] == claim.agents
+                and row["budget"] == claim.budget]
+
+    better, worse = interval_estimates(chosen(claim.better) + chosen(claim.worse), [claim.better, claim.worse],
+                                       claim.metric)
+    difference = paired_difference(chosen(claim.better), chosen(claim.worse), claim.metric)
+    verdict = VERDICTS[difference_verdict(difference)]
+    digits = metric_digits(claim.metric)
     paper = f" (paper: {claim.paper})" if claim.paper else ""
     return (f"- **{claim.claim}**{paper}: here ({claim.table}, N = {claim.agents}, T = {claim.budget}, "
             f"{claim.metric}) {better['label']} {interval_text(better)} vs {worse['label']} {interval_text(worse)}, "
-            f"difference {better['mean'] - worse['mean']:+.{metric_digits(claim.metric)}f}: **{verdict}**"
-            + (" (the 95 % intervals overlap)" if verdict == "inconclusive" else ""))
+            f"paired difference {difference['mean']:+.{digits}f} [{difference['mean_low']:+.{digits}f}, "
+            f"{difference['mean_high']:+.{digits}f}] over {difference['episodes']} episodes: **{verdict}**"
+            + (" (its 95 % interval holds 0)" if verdict == "inconclusive" else ""))
