@@ -1,8 +1,8 @@
 """A core of its own for each rollout worker (Sample Factory's worker CPU affinity).
 
-Unpinned, two workers on two cores each ran ~15 % slower than pinned ones (docs/results.md, issue 15): the
-OS moves them between cores, and Open3D's TBB pool, sized from the cores a process may use when Open3D is
-imported, adds a second thread per worker that competes with the other worker. So a worker claims its cores
+Two processes stepping the env at once on two cores ran 14-19 % slower unpinned (docs/results.md, issue 15):
+the OS moves them between cores, and Open3D's TBB pool, sized from the cores a process may use when Open3D is
+imported, adds a second thread per process that competes with the other one. So a worker claims its cores
 before it imports Open3D.
 
 The claim is an exclusive `flock` per core on a file in the temp dir, shared by every COLMAR process of the

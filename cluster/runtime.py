@@ -51,8 +51,7 @@ class RolloutWorker:
 
     def where(self) -> dict:
         context = ray.get_runtime_context()
-        return {"node_id": context.get_node_id(), "pid": os.getpid(), "cores": self.cores,
-                "threads": len(os.listdir(f"/proc/{os.getpid()}/task")) if os.path.isdir("/proc") else None}
+        return {"node_id": context.get_node_id(), "pid": os.getpid(), "cores": self.cores}
 
 
 class RayWorkerPool:

@@ -25,8 +25,8 @@ class TrainConfig:
     device: str = option("auto", "learner device: auto (CUDA when present), cpu or cuda", choices=("auto", "cpu", "cuda"))
     worker_cpus: float = option(1.0, "CPUs reserved per rollout worker", low=0.0)
     pin_workers: bool = option(True, "each rollout worker claims ceil(worker_cpus) cores of its machine that no "
-                                     "other COLMAR worker holds and stays on them (unpinned, two workers on two "
-                                     "cores ran ~15 % slower); unpinned where too few are free")
+                                     "other COLMAR worker holds and stays on them (two env processes on two cores: "
+                                     "14-19 % faster pinned); unpinned where too few are free")
     torch_threads: int = option(1, "torch threads of each rollout worker's policy forward", low=1, high=256)
     learner_threads: int = option(0, "torch threads of the learner's update in the trainer process (0: one per "
                                      "core; in sync mode the workers wait during the update)", low=0, high=256)
