@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import os
 import re
 import types
 import typing
@@ -22,6 +21,7 @@ from typing import Any, TypeVar
 import yaml
 
 from colmar.errors import ConfigError
+from colmar.staging import write_atomically
 
 T = TypeVar("T")
 _EXPONENT_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
@@ -225,11 +225,8 @@ def _blame(key: str, override_of: dict[str, str], source: str) -> str:
 
 
 def save_config(config, path: str | Path) -> None:
-    """Written whole or not at all (a temp file renamed over `path`): a run resumes from this file."""
-    path = Path(path)
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
-    os.replace(partial, path)
+    """Written whole or not at all: a run resumes from this file."""
+    write_atomically(path, yaml.safe_dump(to_dict(config), sort_keys=False))
 
 
 def describe(cls, prefix: str = "", instance=None) -> list[tuple[str, str, str]]:

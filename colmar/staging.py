@@ -37,3 +37,17 @@ def staged_result(folder: str | Path, marker: str, keep_on_failure: tuple[str, .
             os.replace(staging / name, folder / name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def write_atomically(path: str | Path, data: bytes | str) -> None:
+    """`data` at `path`, whole or not at all: written beside it under a hidden name, then renamed over it."""
+    path = Path(path)
+    partial = path.with_name(f".{path.name}.partial")
+    try:
+        if isinstance(data, str):
+            partial.write_text(data)
+        else:
+            partial.write_bytes(data)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)

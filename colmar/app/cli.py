@@ -516,6 +516,7 @@ def _scenes_generate(args) -> int:
     import trimesh
 
     from colmar.scenes.procedural import generate_procedural_mesh
+    from colmar.staging import write_atomically
 
     out = Path(args.out)
     if out.is_dir():
@@ -530,9 +531,7 @@ def _scenes_generate(args) -> int:
     mesh = generate_procedural_mesh(args.seed, n_rooms=args.rooms)
     out.parent.mkdir(parents=True, exist_ok=True)
     data = trimesh.exchange.export.export_mesh(mesh, None, file_type=out.suffix.lower()[1:])
-    partial = out.with_name(f".{out.name}.partial")  # renamed when complete: never a half-written mesh
-    partial.write_bytes(data if isinstance(data, bytes) else data.encode())
-    os.replace(partial, out)
+    write_atomically(out, data if isinstance(data, bytes) else data.encode())  # never a half-written mesh
     print(f"wrote {out}: {len(mesh.faces):,} triangles")
     return 0
 

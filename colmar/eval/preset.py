@@ -94,13 +94,10 @@ def load_preset(path: str | Path) -> TablesPreset:
 def claim_line(claim: Claim, rows: Sequence[dict]) -> str:
     """One line: the claim, the paper's figures, ours with 95 % intervals, the paired difference with its
     interval, and the verdict, which the paired difference decides (the two methods ran the same episodes)."""
-    def chosen(method: str) -> list[dict]:
-        return [row for row in rows if row["method"] == method and row["agents"] == claim.agents
-                and row["budget"] == claim.budget]
-
-    better, worse = interval_estimates(chosen(claim.better) + chosen(claim.worse), [claim.better, claim.worse],
-                                       claim.metric)
-    difference = paired_difference(chosen(claim.better), chosen(claim.worse), claim.metric)
+    better_rows, worse_rows = ([row for row in rows if row["method"] == method and row["agents"] == claim.agents
+                                and row["budget"] == claim.budget] for method in (claim.better, claim.worse))
+    better, worse = interval_estimates(better_rows + worse_rows, [claim.better, claim.worse], claim.metric)
+    difference = paired_difference(better_rows, worse_rows, claim.metric)
     verdict = VERDICTS[difference_verdict(difference)]
     digits = metric_digits(claim.metric)
     paper = f" (paper: {claim.paper})" if claim.paper else ""
