@@ -244,6 +244,24 @@ def test_a_lost_ray_head_ends_training_with_one_line_and_the_resume_command(tmp_
     print(json.dumps({"fault": "ray head lost", "exit_s": round(seconds, 1), "line": ours[0]}))
 
 
+def test_a_head_whose_port_closes_late_is_still_seen_going_away():
+    """The race behind the lost-head test's rare failure: the driver ends when the head's raylet stops, the
+    head's GCS port closes seconds later. The supervisor watches the port for a while, not once."""
+    from colmar.app.train import stops_answering
+
+    server = socket.create_server(("127.0.0.1", 0))
+    address = f"127.0.0.1:{server.getsockname()[1]}"
+    threading.Timer(2.0, server.close).start()
+    assert stops_answering(address, watch_s=10.0)
+    server = socket.create_server(("127.0.0.1", 0))
+    try:
+        started = time.monotonic()
+        assert not stops_answering(f"127.0.0.1:{server.getsockname()[1]}", watch_s=1.0)
+        assert time.monotonic() - started < 5
+    finally:
+        server.close()
+
+
 def test_ctrl_c_stops_a_ray_training_promptly_with_one_line(tmp_path):
     """Issue 19: Ctrl-C (SIGINT to the terminal's process group) ends a Ray-worker run within seconds."""
     run_dir = tmp_path / "run"

@@ -139,11 +139,10 @@ def _supervised_train(args) -> None:
 
 
 def _report_ended_trainer(exitcode: int, run_dir: Path, address: str | None) -> int:
-    from cluster.session import connection_error
     from colmar.train.checkpoint import list_checkpoints
 
     how = f"killed by signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
-    lost = address and connection_error(address) is not None
+    lost = address and stops_answering(address)
     cluster = f"; the Ray cluster at {address} does not answer: it went away" if lost else ""
     metrics = run_dir / "metrics.jsonl"
     done = len(metrics.read_text().splitlines()) if metrics.is_file() else 0
@@ -153,3 +152,18 @@ def _report_ended_trainer(exitcode: int, run_dir: Path, address: str | None) -> 
     print(f"colmar: error: the training process ended after iteration {done} ({how}){cluster}; {resume}",
           file=sys.stderr)
     return ClusterLost.exit_code
+
+
+def stops_answering(address: str, watch_s: float = 10.0) -> bool:
+    """Whether the cluster at `address` stops answering within `watch_s`: a head that is stopping loses its
+    raylet (which ends the driver) seconds before its GCS port closes, so one check right away can miss it."""
+    import time
+
+    from cluster.session import connection_error
+
+    deadline = time.monotonic() + watch_s
+    while connection_error(address, timeout_s=1.0) is None:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.5)
+    return True
