@@ -16,7 +16,7 @@ ppo:
 train:
   iterations: 8
   workers: 2
-  slots_per_worker: 1
+  slots_per_worker: 4    # one policy forward serves 4 scenes: +28 % end to end over 1 (colmar bench train, docs/results.md)
   checkpoint_every: 4
   eval_every: 8          # one evaluation job, of the final weights
 evaluation:
