@@ -56,8 +56,9 @@ tables:
     seeds: 3
   - name: cooperation-400
     title: "Cooperative vs non-cooperative at 400 updates (pure PPO)"
-    note: "The full model at 400 updates is the hint-free twin (docs/runs/colmar-nohint/, configs/colmar.yaml with policy.hint=none, trained at N = 2); noncoop-400 is the ablations' noncoop.yaml continued from its 60-update checkpoint to the same 400 updates (trained at N = 1), run by each agent of the team on its own. Both sample with the action mask, as the twin was first evaluated."
-    methods: ["ckpt:docs/runs/colmar-nohint/policy.pt@full-400", "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"]
+    note: "The full model at 400 updates is the hint-free twin (docs/runs/colmar-nohint/, configs/colmar.yaml with policy.hint=none, trained at N = 2); noncoop-400 is the ablations' noncoop.yaml continued from its 60-update checkpoint to the same 400 updates (trained at N = 1), run by each agent of the team on its own. no-team-bonus-400 is the ablations' no-team-bonus.yaml continued from its 60-update checkpoint to 400 updates (trained at N = 2, each agent's reward its own unique coverage and penalties: the credit-assignment test). All sample with the action mask, as the twin was first evaluated."
+    methods: ["ckpt:docs/runs/colmar-nohint/policy.pt@full-400", "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400",
+              "ckpt:docs/runs/ablations/no-team-bonus-400/policy.pt@no-team-bonus-400"]
     scenes: procedural-eval:8
     agents: [2, 4]
     budgets: [100]
@@ -170,6 +171,22 @@ claims:
     better: "ckpt:docs/runs/colmar-nohint/policy.pt@full-400"
     worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
     agents: 4
+  - table: cooperation-400
+    claim: "cooperative training without the team bonus beats a single-agent policy shared at test, 400 updates (N = 2)"
+    paper: "(not in the paper: the credit-assignment test of the cooperation claim)"
+    better: "ckpt:docs/runs/ablations/no-team-bonus-400/policy.pt@no-team-bonus-400"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+  - table: cooperation-400
+    claim: "cooperative training without the team bonus beats a single-agent policy shared at test, 400 updates (N = 4)"
+    paper: "(not in the paper: the credit-assignment test of the cooperation claim)"
+    better: "ckpt:docs/runs/ablations/no-team-bonus-400/policy.pt@no-team-bonus-400"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+    agents: 4
+  - table: cooperation-400
+    claim: "removing the team bonus lowers coverage, 400 updates (N = 2)"
+    paper: "removing any reward term lowers quality"
+    better: "ckpt:docs/runs/colmar-nohint/policy.pt@full-400"
+    worse: "ckpt:docs/runs/ablations/no-team-bonus-400/policy.pt@no-team-bonus-400"
   - table: scaling-agents
     claim: "COLMAR beats the frontier baseline with one agent"
     paper: "(the paper reports no team-size sweep against frontier)"
