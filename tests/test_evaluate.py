@@ -244,19 +244,19 @@ def test_checkpoints_are_classified_into_cooperation_and_reward_ablation_tables(
     assert "Input ablations" not in tables and "Scaling with N" not in tables
 
 
-def test_every_ablation_config_loads_and_changes_its_factor_only():
+def test_every_ablation_config_loads_and_changes_its_factors_only():
     base = CONFIGS / "ablations" / "base.yaml"
     full = load_config(ExperimentConfig, base)
     assert full == load_config(ExperimentConfig, CONFIGS / "colmar.yaml",
                                ["policy.hint=none", "train.iterations=60", "train.checkpoint_every=10"])
-    changed = {"noncoop": ("env.num_agents", 1), "no-unique-coverage": ("env.reward.unique_coverage", False),
-               "no-team-bonus": ("env.reward.team_bonus", False), "no-penalties": ("env.reward.penalties", False),
-               "local-only": ("policy.inputs", "local"), "global-only": ("policy.inputs", "global")}
+    changed = {"noncoop": ["env.num_agents=1"], "no-unique-coverage": ["env.reward.unique_coverage=false"],
+               "no-team-bonus": ["env.reward.team_bonus=false"], "no-penalties": ["env.reward.penalties=false"],
+               "local-only": ["policy.inputs=local"], "global-only": ["policy.inputs=global"],
+               "own-reward": ["env.reward.team_bonus=false", "env.reward.unique_coverage=false"]}
     files = sorted(path for path in (CONFIGS / "ablations").glob("*.yaml") if path != base)
     assert {path.stem for path in files} == set(changed)
     for path in files:
-        key, value = changed[path.stem]
-        assert load_config(ExperimentConfig, path) == load_config(ExperimentConfig, base, [f"{key}={value}"]) \
+        assert load_config(ExperimentConfig, path) == load_config(ExperimentConfig, base, changed[path.stem]) \
             != full, path.name
 
 
