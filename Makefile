@@ -34,8 +34,10 @@ bench: setup
 	$(PY) -m colmar bench sensing
 
 # The paper's tables (configs/tables.yaml) from the checkpoints kept in the repository: no training, no GPU.
+# Into docs/tables/, which is committed with every table's episodes: a later run, on any machine, runs only
+# the episodes a changed table lacks.
 tables: setup
-	$(PY) -m colmar tables --out runs/tables --workers 2 $(ARGS)
+	$(PY) -m colmar tables --out docs/tables --workers 2 $(ARGS)
 
 # The CUDA paths (gsplat, the GPU learner) on a machine with an NVIDIA GPU; gpu-bundle packs what
 # a bare GPU machine with torch needs to run deploy/gpu_check.sh (see its header).

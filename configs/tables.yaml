@@ -1,5 +1,5 @@
 # The paper's tables on our scenes, from the checkpoints kept in the repository (`make tables`, i.e.
-# `colmar tables --out runs/tables --workers 2`; no training, no GPU). Paths are relative to the repository
+# `colmar tables --out docs/tables --workers 2`; no training, no GPU). Paths are relative to the repository
 # root, where make runs. A trained variant joins its table by adding its kept file to `methods` (the
 # ablation tables appear in a table's section as soon as two checkpoints differ in that factor only).
 # The ablations (docs/runs/ablations/, trained by configs/ablations/*.yaml) act as trained, without the action

@@ -3,6 +3,7 @@ scaling/budget tables, checkpoints classified into cooperative/non-cooperative a
 
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -108,21 +109,33 @@ def test_an_interrupted_evaluation_resumes_its_finished_episodes(first_run, tmp_
 
     monkeypatch.setattr(protocol, "run_one", interrupted_after_three)
     assert main([*ARGS, "--out", str(tmp_path), *SMALL_OVERRIDES]) == 130
-    journal = tmp_path / protocol.JOURNAL_NAME
-    assert len(journal.read_text().splitlines()) == 1 + 3 and not (tmp_path / "results.jsonl").exists()
-    # Another protocol in the same folder does not reuse them; that run is interrupted too.
+    store = tmp_path / protocol.STORE_NAME
+    assert len(store.read_text().splitlines()) == 1 + 3 and not (tmp_path / "results.jsonl").exists()
+    # Another protocol in the same folder (other seeds and budget: other episodes) reuses none of them;
+    # that run is interrupted too, and its 3 episodes join the store.
     calls.clear()
     assert main([*ARGS[:-3], "--seeds", "0,1", "--budget", "5", "--quiet", "--out", str(tmp_path),
                  *SMALL_OVERRIDES]) == 130
     assert len(calls) == 3
-    # The original command again: its journal is gone (replaced), so it starts over and runs all 4.
+    # Another env config reuses nothing: it replaces the store (interrupted at once).
+    calls.clear()
+    monkeypatch.setattr(protocol, "run_one", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    other = tmp_path / "other"
+    shutil.copytree(tmp_path, other, ignore=shutil.ignore_patterns("other"))
+    assert main([*ARGS, "--out", str(other), *SMALL_OVERRIDES, "sensor.max_range=4.0"]) == 130
+    assert len((other / protocol.STORE_NAME).read_text().splitlines()) == 1
+    # The original command again runs only its 4th episode, and keeps the store.
     monkeypatch.setattr(protocol, "run_one", lambda episode, base, progress=None:
                         calls.append(episode) or real_run_one(episode, base, progress))
-    calls.clear()
     assert main([*ARGS, "--out", str(tmp_path), *SMALL_OVERRIDES]) == 0
-    assert len(calls) == 4 and not journal.exists()
+    assert len(calls) == 1 and len(store.read_text().splitlines()) == 1 + 3 + 3 + 1
+    assert "3 of 4 episodes finished before, running the other 1" in capsys.readouterr().err
     for name in ("results.jsonl", "curves.jsonl", "summary.csv", "tables.md"):
         assert (tmp_path / name).read_bytes() == (first_run / name).read_bytes(), name
+    # --overwrite starts over: every episode runs again.
+    calls.clear()
+    assert main([*ARGS, "--out", str(tmp_path), *SMALL_OVERRIDES, "--overwrite"]) == 0
+    assert len(calls) == 4 and len(store.read_text().splitlines()) == 1 + 4
 
 
 def test_a_resumed_evaluation_runs_only_the_missing_episodes(first_run, tmp_path, monkeypatch):
@@ -138,7 +151,7 @@ def test_a_resumed_evaluation_runs_only_the_missing_episodes(first_run, tmp_path
 
     monkeypatch.setattr(protocol, "run_one", counted)
     assert main([*ARGS, "--out", str(tmp_path), *SMALL_OVERRIDES]) == 130
-    with open(tmp_path / protocol.JOURNAL_NAME, "a") as handle:
+    with open(tmp_path / protocol.STORE_NAME, "a") as handle:
         handle.write('{"key": "cut off')  # the line being written when the process died
     calls.clear()
     monkeypatch.setattr(protocol, "run_one", lambda episode, base, progress=None:

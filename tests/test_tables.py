@@ -123,11 +123,17 @@ def test_tables_end_to_end_from_two_tiny_checkpoints(tmp_path, capsys):
     assert "table 1/1 small: evaluated before from the same spec and policy files; reusing" in capsys.readouterr().err
     assert (out / "tables.md").read_text() == tables
 
-    write_preset(preset, ours, single, seeds=1)  # a changed table is evaluated again
+    write_preset(preset, ours, single, seeds=1)  # a changed table is evaluated again, from its episodes
     assert main(["tables", "--preset", str(preset), "--out", str(out), "--quiet"]) == 0
-    assert "table 1/1 small: 3 episodes into" in capsys.readouterr().err
-    assert len((out / "small" / "results.jsonl").read_text().splitlines()) == 3
+    err = capsys.readouterr().err
+    assert "table 1/1 small: 3 episodes into" in err and "3 of 3 episodes finished before, running the other 0" in err
+    assert (out / "small" / "results.jsonl").read_text().splitlines() == results.splitlines()[::2]  # seed 0's
     assert json.loads((out / "small" / "table.json").read_text())["spec"]["seeds"] == 1
+
+    retrained = tiny_checkpoint(tmp_path / "retrained", "train.seed=7")  # a row replaced: only its episodes run
+    ours.write_bytes(retrained.read_bytes())
+    assert main(["tables", "--preset", str(preset), "--out", str(out), "--quiet"]) == 0
+    assert "2 of 3 episodes finished before, running the other 1" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("change, message", [

@@ -32,7 +32,7 @@ examples:
   colmar train --resume runs/20261213-101500
   colmar evaluate --methods random,greedy,frontier,ckpt:runs/x/checkpoints/ckpt_000100.pt@colmar \\
       --scenes procedural-eval:4 --agents 1,2,4 --budget 100 --seeds 3 --out eval-out
-  colmar tables --out runs/tables --workers 2          (the paper's tables from kept checkpoints)
+  colmar tables --out docs/tables --workers 2          (the paper's tables from kept checkpoints)
   colmar service start --dir eval-service                (on a `ray start --head` cluster)
   colmar service submit --methods frontier --scenes procedural-eval:2 --reconstruct --wait
   colmar bench env --scene ../shared/scenes/living-room.ply --up-axis y --json
@@ -218,8 +218,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="writes OUT/results.jsonl (one row per episode, as `rollout --json`), curves.jsonl, summary.csv,\n"
                "tables.md, protocol.json and figures/coverage_*.png; the same command writes the same files.\n"
-               "An interrupted evaluation keeps its finished episodes (OUT/episodes.partial.jsonl): the same\n"
-               "command again runs only the rest.\n"
+               "Every finished episode is kept in OUT/episodes.jsonl: after an interruption the same command\n"
+               "runs only the rest; --overwrite starts over.\n"
                "env overrides: key.path=value on the env config, e.g. sensor.width=32\n"
                "example:\n  colmar evaluate --methods random,greedy,frontier --scenes procedural-eval:4 "
                "--agents 1,2,4 --budget 100 --seeds 3 --out eval")
@@ -241,7 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "ckpt:PATH@label) into OUT/<table>/, as `colmar evaluate` would, and writes OUT/tables.md: "
                     "every table, 95 %% bootstrap intervals (rliable), and one line per paper claim saying whether "
                     "it holds. No training, no GPU. Run again, it reuses finished tables and resumes a cut one.",
-        epilog="examples:\n  colmar tables --out runs/tables --workers 2\n"
+        epilog="examples:\n  colmar tables --out docs/tables --workers 2\n"
                "  colmar tables --preset my-tables.yaml --out runs/my-tables")
     tables.add_argument("--preset", default=None, help="tables preset YAML (default: configs/tables.yaml, the paper's)")
     tables.add_argument("--out", required=True, help="output folder (resumed if it holds an earlier run)")
@@ -624,6 +624,10 @@ def _evaluate(args) -> int:
     if args.workers < 0:
         raise ColmarError(f"--workers must be >= 0, got {args.workers}")
     from cluster.evaluation import ray_executor
+    from colmar.eval.outputs import STORE_NAME
+
+    if args.overwrite:  # a replaced evaluation reruns every episode (the code may have changed since)
+        (Path(args.out) / STORE_NAME).unlink(missing_ok=True)
 
     result = run_evaluation(args.methods, args.scenes, args.agents, args.budget, args.seeds, args.out,
                             executor=ray_executor(args.workers), config=config, show_progress=not args.quiet,

@@ -4,8 +4,9 @@
 Each table is one `colmar evaluate` run into OUT/<name>/ (locally or on Ray workers). OUT/tables.md gathers
 them under their titles, with one line per paper claim (holds / does not hold / inconclusive, by 95 %
 bootstrap intervals), and OUT/figures/ holds each table's interval plot. Run again, it resumes: a table
-whose folder was evaluated from the same spec and the same checkpoint files is reused, an interrupted
-one continues from its journal. A code change is not detected; delete the folder to re-run a table.
+whose folder was evaluated from the same spec and the same checkpoint files is reused; a changed or
+interrupted one runs only the episodes its folder's store lacks (a new row: that method's episodes; a
+retrained checkpoint: its own). A code change is not detected; delete the folder to re-run a table.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """An evaluation's files (results.jsonl, curves.jsonl, summary.csv, tables.md, protocol.json, figures/) and
-the journal of its finished episodes, from which the same command resumes after an interruption."""
+the store of its finished episodes, from which the folder evaluated again runs only what it lacks."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ from typing import Sequence
 from colmar import jsonout
 from colmar.eval.figures import plot_curves
 from colmar.eval.intervals import interval_estimates
-from colmar.eval.plan import Episode, episode_key
 from colmar.eval.report import tables_markdown
 from colmar.eval.statistics import summarise, summary_columns
 
@@ -41,11 +40,11 @@ def write_outputs(out: Path, rows: list[dict], curves: list[dict], methods: Sequ
     return paths
 
 
-JOURNAL_NAME = "episodes.partial.jsonl"
+STORE_NAME = "episodes.jsonl"
 
 
 def method_file_digest(method: str) -> str:
-    """A learned method's policy file content: a checkpoint retrained in place must not be resumed."""
+    """A learned method's policy file content: a checkpoint retrained in place must not be reused."""
     import hashlib
 
     from colmar.baselines.learned import parse_checkpoint_method
@@ -55,30 +54,32 @@ def method_file_digest(method: str) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
-class EpisodeJournal:
-    """Finished episodes of an evaluation, one JSON line each as they finish, so that the same command
-    run again after an interruption (Ctrl-C, a killed job, a lost machine) resumes instead of starting
-    over. The first line is the protocol: a journal of another protocol is never reused."""
+class EpisodeStore:
+    """Every finished episode of an evaluation folder, one JSON line each as it finishes, so that the folder
+    evaluated again runs only the episodes it lacks: after an interruption (Ctrl-C, a killed job, a lost
+    machine), or with more methods, seeds, N or T (`colmar tables` after a table gains a row). An episode is
+    found by its key, which names its method (with its policy file's content), scene, N, T and seed; the first
+    line is the env config, and a store of another env config is never reused. Code changes are not seen."""
 
-    def __init__(self, path: Path, protocol: dict):
-        self.path, self.header = path, json.loads(jsonout.dumps({"protocol": protocol}))
+    def __init__(self, path: Path, env_config: dict):
+        self.path, self.header = path, json.loads(jsonout.dumps({"env_config": env_config}))
 
-    def resume(self) -> dict[str, tuple]:
-        """{episode key: (row, curve)} of a journal of this same protocol; starts a new journal."""
+    def load(self) -> dict[str, tuple]:
+        """{episode key: (row, curve)} of a store of this env config (rewritten without a line cut off by
+        an interruption); a store of another env config is replaced by an empty one."""
         finished: dict[str, tuple] = {}
         if self.path.is_file():
             lines = self.path.read_text().splitlines()
             try:
                 same = bool(lines) and json.loads(lines[0]) == self.header
-                entries = [json.loads(line) for line in lines[1:]] if same else []
-            except json.JSONDecodeError:  # a line cut off by the interruption: keep the ones before it
-                entries = []
-                for line in lines[1:]:
-                    try:
-                        entries.append(json.loads(line))
-                    except json.JSONDecodeError:
-                        break
-            finished = {entry["key"]: (entry["row"], entry["curve"]) for entry in entries}
+            except json.JSONDecodeError:
+                same = False
+            for line in lines[1:] if same else []:
+                try:
+                    entry = json.loads(line)
+                except json.JSONDecodeError:  # the line being written when the process died
+                    break
+                finished[entry["key"]] = (entry["row"], entry["curve"])
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "w") as handle:
             handle.write(jsonout.dumps(self.header) + "\n")
@@ -86,9 +87,6 @@ class EpisodeJournal:
                 handle.write(jsonout.dumps({"key": key, "row": row, "curve": curve}) + "\n")
         return finished
 
-    def record(self, episode: Episode, result: tuple) -> None:
+    def record(self, key: str, result: tuple) -> None:
         with open(self.path, "a") as handle:
-            handle.write(jsonout.dumps({"key": episode_key(episode), "row": result[0], "curve": result[1]}) + "\n")
-
-    def remove(self) -> None:
-        self.path.unlink(missing_ok=True)
+            handle.write(jsonout.dumps({"key": key, "row": result[0], "curve": result[1]}) + "\n")

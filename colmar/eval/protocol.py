@@ -15,6 +15,8 @@ Outputs in the output folder:
                   run; cooperative vs non-cooperative, reward and input ablations when the checkpoints differ
 - figures/        coverage vs step per method (and per N x T), with 95 % confidence bands
 - protocol.json   what was run (no timings), with each method's kind and, for checkpoints, how it was trained
+- episodes.jsonl  every finished episode (`outputs.EpisodeStore`): the folder evaluated again, interrupted or
+                  with more methods, seeds, N or T, runs only the episodes it lacks
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ from typing import Callable
 
 from colmar.baselines import is_learned, make_policy
 from colmar.env import EnvConfig
-from colmar.eval.outputs import JOURNAL_NAME, EpisodeJournal, method_file_digest, write_outputs
+from colmar import jsonout
+from colmar.eval.outputs import STORE_NAME, EpisodeStore, method_file_digest, write_outputs
 from colmar.eval.plan import (KEY_FIELDS, Episode, episode_config, episode_key, parse_agents, parse_budgets,
                               parse_methods, parse_scenes, parse_seeds, plan_episodes)
 from colmar.eval.report import method_info
@@ -60,25 +63,30 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
         if method.startswith("ckpt:"):  # its input mismatch stops the run here, not after the baselines ran
             make_policy(method).check_env_config(base)
     episodes = plan_episodes(methods, sources, agents, budgets, seeds)
-    journal = EpisodeJournal(Path(out) / JOURNAL_NAME, {
-        "methods": methods, "method_files": {m: method_file_digest(m) for m in methods if is_learned(m)},
-        "scenes": [asdict(s) for s in sources], "agents": agents, "budgets": budgets, "seeds": seeds,
-        "env_config": asdict(base)})
-    finished = journal.resume()
-    todo = [episode for episode in episodes if episode_key(episode) not in finished]
+    digests = {method: method_file_digest(method) for method in methods if is_learned(method)}
+    key_of = {episode: stored_key(episode, digests) for episode in episodes}
+    store = EpisodeStore(Path(out) / STORE_NAME, asdict(base))
+    finished = {key: result for key, result in store.load().items() if key in set(key_of.values())}
+    todo = [episode for episode in episodes if key_of[episode] not in finished]
     if finished:
-        print(f"{out}: resuming, {len(episodes) - len(todo)} of {len(episodes)} episodes already finished",
+        print(f"{out}: {len(finished)} of {len(episodes)} episodes finished before, running the other {len(todo)}",
               file=sys.stderr, flush=True)
-    fresh = iter(_execute(todo, base, executor, show_progress, journal.record) if todo else [])
-    results = [finished[episode_key(e)] if episode_key(e) in finished else next(fresh) for e in episodes]
+    fresh = iter(_execute(todo, base, executor, show_progress,
+                          lambda episode, result: store.record(key_of[episode], result)) if todo else [])
+    results = [finished[key_of[e]] if key_of[e] in finished else next(fresh) for e in episodes]
     rows = [row for row, _ in results]
     curves = [{**{k: row[k] for k in KEY_FIELDS}, "coverage_curve": curve} for row, curve in results]
     protocol = {"methods": methods, "methods_info": methods_info, "scene_spec": scenes,
                 "scenes": [s.name for s in sources], "agents": agents, "budgets": budgets, "seeds": seeds,
                 "episodes": len(episodes), "workers_independent": True, "env_config": asdict(base)}
     paths = write_outputs(Path(out), rows, curves, methods, protocol, figures)
-    journal.remove()
     return {"paths": paths, "summary": summarise(rows, methods), "rows": rows}
+
+
+def stored_key(episode: Episode, method_files: dict[str, str]) -> str:
+    """An episode's key in the store: `episode_key` with its policy file's content and its scene's source, so
+    that a checkpoint retrained in place or another file of the same scene name is never taken for it."""
+    return jsonout.dumps([episode_key(episode), method_files.get(episode.method), asdict(episode.source)])
 
 
 def _execute(episodes: list[Episode], base: EnvConfig, executor: Executor | None, show_progress: bool,
