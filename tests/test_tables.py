@@ -161,3 +161,26 @@ def test_a_bad_preset_is_one_line_naming_the_file_and_key(tmp_path, capsys, chan
     error = one_line_error(capsys)
     assert str(preset) in error and message in error, error
     assert not out.exists()
+
+
+def test_only_evaluates_the_named_tables_and_writes_tables_md_once_all_are_finished(tmp_path, capsys):
+    table = {"methods": ["random"], "scenes": "procedural:3:rooms=1", "agents": [2], "budgets": [3], "seeds": 1,
+             "overrides": SMALL}
+    preset = tmp_path / "preset.yaml"
+    preset.write_text(yaml.safe_dump({"tables": [{"name": "first", **table}, {"name": "second", **table}]}))
+    out = tmp_path / "tables"
+    assert main(["tables", "--preset", str(preset), "--out", str(out), "--quiet", "--only", "second"]) == 0
+    captured = capsys.readouterr()
+    assert "## second" in captured.out and "## first" not in captured.out
+    assert "not written, 1 of 2 tables not evaluated yet (first)" in captured.err
+    assert (out / "second" / "results.jsonl").is_file() and not (out / "first").exists()
+    assert not (out / "tables.md").exists()
+
+    assert main(["tables", "--preset", str(preset), "--out", str(out), "--quiet"]) == 0
+    assert "table 2/2 second: evaluated before from the same spec and policy files" in capsys.readouterr().err
+    tables = (out / "tables.md").read_text()
+    assert tables.index("## first") < tables.index("## second")
+
+    assert main(["tables", "--preset", str(preset), "--out", str(out), "--only", "thrid"]) == 2
+    error = one_line_error(capsys)
+    assert f"--only thrid: not a table of {preset} (first, second)" in error

@@ -242,11 +242,14 @@ def build_parser() -> argparse.ArgumentParser:
                     "every table, 95 %% bootstrap intervals (rliable), and one line per paper claim saying whether "
                     "it holds. No training, no GPU. Run again, it reuses finished tables and resumes a cut one.",
         epilog="examples:\n  colmar tables --out docs/tables --workers 2\n"
+               "  colmar tables --out docs/tables --workers 2 --only cooperation-400   (one table, after a change)\n"
                "  colmar tables --preset my-tables.yaml --out runs/my-tables")
     tables.add_argument("--preset", default=None, help="tables preset YAML (default: configs/tables.yaml, the paper's)")
     tables.add_argument("--out", required=True, help="output folder (resumed if it holds an earlier run)")
     tables.add_argument("--workers", type=int, default=0,
                         help="0 runs in this process; K > 0 runs episodes as Ray tasks on K CPUs")
+    tables.add_argument("--only", default=None, metavar="NAME[,NAME]",
+                        help="evaluate only these tables; OUT/tables.md is rewritten once every table is finished")
     tables.add_argument("--quiet", action="store_true", help="no progress bar")
     tables.set_defaults(handler=_tables)
 
@@ -642,9 +645,12 @@ def _tables(args) -> int:
 
     if args.workers < 0:
         raise ColmarError(f"--workers must be >= 0, got {args.workers}")
-    path = run_tables(args.preset or DEFAULT_PRESET, args.out, args.workers, show_progress=not args.quiet)
-    print(path.read_text())
-    print(f"wrote {path}")
+    only = [name for name in args.only.split(",") if name] if args.only else None
+    evaluated, path = run_tables(args.preset or DEFAULT_PRESET, args.out, args.workers, show_progress=not args.quiet,
+                                 only=only)
+    print(path.read_text() if path else evaluated)
+    if path:
+        print(f"wrote {path}")
     return 0
 
 

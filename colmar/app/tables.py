@@ -18,6 +18,7 @@ from pathlib import Path
 
 from colmar import jsonout
 from colmar.baselines import is_learned
+from colmar.errors import ColmarError
 from colmar.eval.intervals import interval_estimates
 from colmar.eval.outputs import method_file_digest
 from colmar.eval.plan import parse_scenes, parse_seeds, plan_episodes
@@ -74,30 +75,44 @@ def plot_intervals(rows: list[dict], methods: list[str], path_stem: Path) -> lis
     return written
 
 
-def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_progress: bool = True) -> Path:
-    """Evaluate every table of the preset into `out` (resuming what is there) and write out/tables.md."""
+def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_progress: bool = True,
+               only: list[str] | None = None) -> tuple[str, Path | None]:
+    """Evaluate every table of the preset (or the tables named in `only`) into `out`, resuming what is there.
+    Returns the markdown of the tables evaluated here and the path of out/tables.md, which is written only
+    when every table of the preset has its finished folder (None otherwise: a partial tables.md would
+    replace a complete one)."""
     from cluster.evaluation import ray_executor
     from colmar.config import load_config
     from colmar.env import EnvConfig
     from colmar.eval import run_evaluation
 
     preset = load_preset(preset_path)
+    names = [table.name for table in preset.tables]
+    for name in only or []:
+        if name not in names:
+            raise ColmarError(f"--only {name}: not a table of {preset_path} ({', '.join(names)})")
+    chosen = [table for table in preset.tables if only is None or table.name in only]
     out = Path(out)
-    configs = {table.name: load_config(EnvConfig, None, table.overrides) for table in preset.tables}
+    configs = {table.name: load_config(EnvConfig, None, table.overrides) for table in chosen}
     executor = ray_executor(workers)
+    here = [table.name for table in chosen]
     rows_of: dict[str, list[dict]] = {}
-    sections: list[str] = []
+    sections: dict[str, list[str]] = {}
     for index, table in enumerate(preset.tables, start=1):
         folder = out / table.name
         stamp_path = folder / STAMP_NAME
         stamp = _stamp(table)
-        episodes = len(plan_episodes(table.methods, parse_scenes(table.scenes), table.agents, table.budgets,
-                                     parse_seeds(table.seeds)))
-        if stamp_path.is_file() and json.loads(stamp_path.read_text()) == stamp and \
-                (folder / "results.jsonl").is_file() and (folder / "tables.md").is_file():
+        finished = stamp_path.is_file() and json.loads(stamp_path.read_text()) == stamp and \
+            (folder / "results.jsonl").is_file() and (folder / "tables.md").is_file()
+        if table.name not in here:
+            if not finished:
+                continue
+        elif finished:
             print(f"table {index}/{len(preset.tables)} {table.name}: evaluated before from the same spec and "
                   f"policy files; reusing {folder}", file=sys.stderr, flush=True)
         else:
+            episodes = len(plan_episodes(table.methods, parse_scenes(table.scenes), table.agents, table.budgets,
+                                         parse_seeds(table.seeds)))
             print(f"table {index}/{len(preset.tables)} {table.name}: {episodes} episodes into {folder}",
                   file=sys.stderr, flush=True)
             stamp_path.unlink(missing_ok=True)
@@ -106,17 +121,24 @@ def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_
             stamp_path.write_text(jsonout.dumps(stamp, indent=2) + "\n")
         rows_of[table.name] = [json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines()]
         figures = plot_intervals(rows_of[table.name], table.methods, out / "figures" / table.name)
-        sections += [f"## {table.title or table.name}", "", *([table.note, ""] if table.note else []),
-                     f"`{equivalent_command(table, folder)}`", "",
-                     *(f"![{path.stem}](figures/{path.name})" for path in figures), "",
-                     *_demoted((folder / "tables.md").read_text()), ""]
-    claims = [claim_line(claim, rows_of[claim.table]) for claim in preset.claims]
+        sections[table.name] = [f"## {table.title or table.name}", "", *([table.note, ""] if table.note else []),
+                                f"`{equivalent_command(table, folder)}`", "",
+                                *(f"![{path.stem}](figures/{path.name})" for path in figures), "",
+                                *_demoted((folder / "tables.md").read_text()), ""]
+    claims = {id(claim): claim_line(claim, rows_of[claim.table]) for claim in preset.claims if claim.table in rows_of}
+    evaluated = "\n".join([*(claims[id(claim)] for claim in preset.claims if claim.table in here), "",
+                           *(line for name in here for line in sections[name])])
+    missing = [name for name in names if name not in rows_of]
+    if missing:
+        print(f"{out / 'tables.md'}: not written, {len(missing)} of {len(names)} tables not evaluated yet "
+              f"({', '.join(missing)}); `colmar tables` without --only evaluates them", file=sys.stderr, flush=True)
+        return evaluated, None
     lines = ["# Tables", "",
              f"Re-created by `colmar tables --preset {preset_path} --out {out}` from kept checkpoints (no training). "
              "Mean ± standard error over scenes × seeds; 95 % intervals by stratified bootstrap (rliable). "
              "A difference counts only where the intervals separate.", ""]
     if claims:
-        lines += ["## The paper's claims", "", *claims, ""]
+        lines += ["## The paper's claims", "", *claims.values(), ""]
     path = out / "tables.md"
-    path.write_text("\n".join(lines + sections))
-    return path
+    path.write_text("\n".join(lines + [line for name in names for line in sections[name]]))
+    return evaluated, path
