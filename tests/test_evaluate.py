@@ -265,7 +265,11 @@ def test_every_ablation_config_loads_and_changes_its_factors_only():
     changed = {"noncoop": ["env.num_agents=1"], "no-unique-coverage": ["env.reward.unique_coverage=false"],
                "no-team-bonus": ["env.reward.team_bonus=false"], "no-penalties": ["env.reward.penalties=false"],
                "local-only": ["policy.inputs=local"], "global-only": ["policy.inputs=global"],
-               "own-reward": ["env.reward.team_bonus=false", "env.reward.unique_coverage=false"]}
+               "own-reward": ["env.reward.team_bonus=false", "env.reward.unique_coverage=false"],
+               "own-reward-no-teammates": ["env.reward.team_bonus=false", "env.reward.unique_coverage=false",
+                                           "policy.inputs=no-teammates"],
+               "own-reward-masked": ["env.reward.team_bonus=false", "env.reward.unique_coverage=false",
+                                     "env.action_mask=true", "policy.action_masking=true"]}
     files = sorted(path for path in (CONFIGS / "ablations").glob("*.yaml") if path != base)
     assert {path.stem for path in files} == set(changed)
     for path in files:

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from colmar.env.observations import GLOBAL_CHANNELS, LOCAL_CHANNELS
+from colmar.env.observations import GLOBAL_CHANNELS, LOCAL_CHANNELS, TEAMMATE_CHANNEL
 from colmar.policy import ColmarPolicy, PolicyConfig
 
 SMALL = dict(cnn_channels=(8, 16), hidden_size=32, gru_size=16, transformer_layers=1, transformer_heads=2)
@@ -27,7 +27,8 @@ def test_one_batched_forward_for_any_number_of_agents():
     assert model(uint8)[0].shape == (3, 10)
 
 
-@pytest.mark.parametrize("inputs, ignored", [("local", GLOBAL_CHANNELS), ("global", LOCAL_CHANNELS)])
+@pytest.mark.parametrize("inputs, ignored", [("local", GLOBAL_CHANNELS), ("global", LOCAL_CHANNELS),
+                                             ("no-teammates", (TEAMMATE_CHANNEL,))])
 def test_input_ablation_ignores_the_masked_channels(inputs, ignored):
     torch.manual_seed(0)
     model = ColmarPolicy(PolicyConfig(**SMALL, inputs=inputs), 32, 8, 10).eval()

@@ -24,6 +24,7 @@ from colmar.mapping.occupancy import TOP_FREE, TOP_FRONTIER, TOP_OCCUPIED, TOP_U
 DEPTH_CHANNEL = 0
 EGO_CHANNELS = (1, 2, 3, 4)
 GLOBAL_CHANNELS = (5, 6, 7, 8, 9, 10)
+TEAMMATE_CHANNEL = 10
 LOCAL_CHANNELS = (DEPTH_CHANNEL, *EGO_CHANNELS)
 NUM_SPATIAL_CHANNELS = 11
 POSE_SIZE = 7
@@ -113,5 +114,5 @@ class ObservationBuilder:
             others = everyone.copy()
             if (pixels == pixels[agent]).all(axis=1).sum() == 1:
                 others[row, col] = 0.0  # only this agent stands on that pixel
-            out[agent, 10] = others
+            out[agent, TEAMMATE_CHANNEL] = others
         return out

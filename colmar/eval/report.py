@@ -22,7 +22,7 @@ REWARD_SWITCHES = (("unique_coverage", "− unique coverage"), ("team_bonus", "�
                    ("penalties", "− all penalties"))
 
 
-INPUT_ABLATIONS = {"all": "full", "local": "local-only", "global": "global-only"}
+INPUT_ABLATIONS = {"all": "full", "local": "local-only", "global": "global-only", "no-teammates": "no teammate channel"}
 
 
 # (title, methods_info field, its column header, the full model's value): each table varies one factor

@@ -25,7 +25,7 @@ from torch import nn
 from torch.distributions import Categorical
 
 from colmar.config import option
-from colmar.env.observations import GLOBAL_CHANNELS, LOCAL_CHANNELS, NUM_SPATIAL_CHANNELS, POSE_SIZE
+from colmar.env.observations import GLOBAL_CHANNELS, LOCAL_CHANNELS, NUM_SPATIAL_CHANNELS, POSE_SIZE, TEAMMATE_CHANNEL
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,8 @@ class PolicyConfig:
     gru_size: int = option(64, "GRU hidden size over the pose window", low=4, high=1024)
     transformer_layers: int = option(2, "transformer encoder layers", low=1, high=12)
     transformer_heads: int = option(4, "attention heads (must divide hidden_size)", low=1, high=32)
-    inputs: str = option("all", "spatial inputs the policy sees (input ablation)", choices=("all", "local", "global"))
+    inputs: str = option("all", "spatial inputs the policy sees (input ablation; no-teammates: all but the "
+                                "teammates' positions)", choices=("all", "local", "global", "no-teammates"))
     action_masking: bool = option(False, "never pick moves known to collide (needs env.action_mask: true)")
     hint: str = option("none", "a map-only planner's suggested primitive as an extra input (the planner reads "
                                "the team map, never ground truth; the policy learns when to follow it)",
@@ -45,7 +46,8 @@ class PolicyConfig:
 
 
 def _channel_mask(inputs: str) -> torch.Tensor:
-    keep = {"all": range(NUM_SPATIAL_CHANNELS), "local": LOCAL_CHANNELS, "global": GLOBAL_CHANNELS}[inputs]
+    keep = {"all": range(NUM_SPATIAL_CHANNELS), "local": LOCAL_CHANNELS, "global": GLOBAL_CHANNELS,
+            "no-teammates": [c for c in range(NUM_SPATIAL_CHANNELS) if c != TEAMMATE_CHANNEL]}[inputs]
     mask = torch.zeros(NUM_SPATIAL_CHANNELS)
     mask[list(keep)] = 1.0
     return mask.view(1, -1, 1, 1)
