@@ -125,8 +125,9 @@ def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_
                                 f"`{equivalent_command(table, folder)}`", "",
                                 *(f"![{path.stem}](figures/{path.name})" for path in figures), "",
                                 *_demoted((folder / "tables.md").read_text()), ""]
-    claims = {id(claim): claim_line(claim, rows_of[claim.table]) for claim in preset.claims if claim.table in rows_of}
-    evaluated = "\n".join([*(claims[id(claim)] for claim in preset.claims if claim.table in here), "",
+    claims = [(claim.table, claim_line(claim, rows_of[claim.table])) for claim in preset.claims
+              if claim.table in rows_of]
+    evaluated = "\n".join([*(line for table, line in claims if table in here), "",
                            *(line for name in here for line in sections[name])])
     missing = [name for name in names if name not in rows_of]
     if missing:
@@ -138,7 +139,7 @@ def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_
              "Mean ± standard error over scenes × seeds; 95 % intervals by stratified bootstrap (rliable). "
              "A difference counts only where the intervals separate.", ""]
     if claims:
-        lines += ["## The paper's claims", "", *claims.values(), ""]
+        lines += ["## The paper's claims", "", *(line for _, line in claims), ""]
     path = out / "tables.md"
     path.write_text("\n".join(lines + [line for name in names for line in sections[name]]))
     return evaluated, path
