@@ -8,8 +8,9 @@ from scipy.spatial import cKDTree
 from colmar.env import EnvConfig, ReconstructionEnv
 from colmar.env.batched import BatchedEnvs
 from colmar.env.collision import blocked_by_scene, resolve_moves
-from colmar.env.config import ObservationConfig, SensorConfig
+from colmar.env.config import ObservationConfig, RewardConfig, SensorConfig
 from colmar.env.primitives import apply_primitives
+from colmar.errors import ConfigError
 from colmar.mapping.occupancy import frontier_mask
 from colmar.scenes.procedural import eval_seeds
 from colmar.scenes.spec import parse_scene_spec
@@ -282,3 +283,32 @@ def test_following_the_frontier_hint_replays_the_frontier_baseline():
         reference_observations, *_ = env.step(expected)
         observations = batch.step(hint.argmax(1)).observations
     np.testing.assert_array_equal(batch.envs[0].poses, env.poses)
+
+
+def test_a_coarser_gain_grid_keeps_the_rewards_and_changes_nothing_else():
+    """reward.gain_stride renders d_before/d_after on a coarser grid: the same moves give the same poses and
+    observations, and coverage terms within a few hundredths of the exact (stride 1) ones."""
+    actions = np.random.default_rng(4).integers(10, size=(30, 2))
+    traces = {}
+    for stride in (1, 2):
+        config = EnvConfig(num_agents=2, budget=30, reward=RewardConfig(gain_stride=stride))
+        env = ReconstructionEnv(ONE_ROOM, config)
+        observations, _ = env.reset(seed=2)
+        terms, spatial = [], []
+        for step_actions in actions:
+            observations, _, _, _, infos = env.step(dict(zip(env.agents, map(int, step_actions))))
+            terms.append([infos[agent]["reward_terms"]["coverage"] for agent in infos])
+            spatial.append(observations["agent_0"]["spatial"])
+        traces[stride] = np.array(terms), np.array(spatial), env.episode_metrics()["coverage"]
+    exact, coarse = traces[1], traces[2]
+    np.testing.assert_array_equal(exact[1], coarse[1])
+    assert exact[2] == coarse[2]
+    assert exact[0].sum() > 0.5  # the moves did gain something
+    assert np.abs(exact[0] - coarse[0]).mean() < 0.02
+    assert np.corrcoef(exact[0].ravel(), coarse[0].ravel())[0, 1] > 0.95
+
+
+def test_a_gain_stride_that_does_not_divide_the_sensor_is_a_config_error():
+    config = EnvConfig(sensor=SensorConfig(width=66, height=64), reward=RewardConfig(gain_stride=4))
+    with pytest.raises(ConfigError, match="env.reward.gain_stride: 4 does not divide the sensor's 66x64"):
+        ReconstructionEnv(ONE_ROOM, config)

@@ -11,6 +11,7 @@ import pytest
 from colmar import jsonout
 from colmar.app.cli import main
 from colmar.config import load_config
+from colmar.env.config import EnvConfig, RewardConfig
 from colmar.errors import ColmarError
 from colmar.eval import parse_seeds, plan_episodes
 from colmar.eval.statistics import summary_columns
@@ -304,3 +305,24 @@ def test_the_photometric_figure_draws_fits_with_no_error_or_nothing_observed(tmp
     assert read_back["perfect"]["psnr"] is None and read_back["saw nothing"]["psnr_observed"] is None
     path = plot_photometric(read_back, tmp_path / "photometric_read_back.png", "edge cases, from JSON")
     assert Image.open(path).size[0] >= 800
+
+
+def test_a_store_written_before_an_option_existed_is_reused_and_one_with_an_unknown_option_is_not(tmp_path):
+    from colmar.eval.outputs import EpisodeStore
+
+    config = EnvConfig(num_agents=2, budget=5)
+    path = tmp_path / "episodes.jsonl"
+    store = EpisodeStore(path, config)
+    store.load()
+    store.record("an episode", ({"coverage": 1.0}, [1.0]))
+    header, entry = path.read_text().splitlines()
+    older = json.loads(header)
+    del older["env_config"]["reward"]["gain_stride"]  # as a store written before the option was added
+    path.write_text(json.dumps(older) + "\n" + entry + "\n")
+    assert EpisodeStore(path, config).load() == {"an episode": ({"coverage": 1.0}, [1.0])}
+    assert json.loads(path.read_text().splitlines()[0]) == json.loads(header)  # its header brought up to date
+    assert EpisodeStore(path, EnvConfig(num_agents=2, budget=5, reward=RewardConfig(gain_stride=2))).load() == {}
+    newer = json.loads(header)
+    newer["env_config"]["reward"]["an_option_since_removed"] = 1
+    path.write_text(json.dumps(newer) + "\n" + entry + "\n")
+    assert EpisodeStore(path, config).load() == {}

@@ -47,6 +47,9 @@ class RewardConfig:
     unique_coverage: bool = option(True, "divide gains by overlap (off: plain g_lcov, an ablation)")
     team_bonus: bool = option(True, "add the team bonus (off: an ablation)")
     penalties: bool = option(True, "apply stagnation, collision and crowding penalties (off: an ablation)")
+    gain_stride: int = option(1, "render d_before and d_after at 1/stride of the sensor's width and height, so "
+                                 "g_lcov is the gained fraction on that coarser pixel grid (1: DESIGN.md exactly; "
+                                 "2 or 4: cheaper steps, the TSDF casts cost ~0.6x or ~0.3x)", choices=(1, 2, 4))
 
 
 @dataclass(frozen=True)

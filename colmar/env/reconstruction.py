@@ -22,6 +22,7 @@ from colmar.env.collision import blocked_by_scene, near_teammates, resolve_moves
 from colmar.env.config import EnvConfig
 from colmar.env.observations import ObservationBuilder, observation_space, pose_descriptors
 from colmar.env.primitives import IS_TRANSLATION, apply_primitives, num_primitives
+from colmar.errors import ConfigError
 from colmar.geometry import PinholeCamera, extrinsic_matrices
 from colmar.mapping.team import TeamMap
 from colmar.mapping.tsdf import TSDFConfig, TSDFMap
@@ -71,6 +72,15 @@ def camera_of(config: EnvConfig) -> PinholeCamera:
     return PinholeCamera(sensor.width, sensor.height, sensor.hfov_deg, sensor.max_range)
 
 
+def reward_camera_of(config: EnvConfig) -> PinholeCamera:
+    """The camera the reward's TSDF renders use: the sensor's, on a grid `reward.gain_stride` times coarser."""
+    sensor, stride = config.sensor, config.reward.gain_stride
+    if sensor.width % stride or sensor.height % stride:
+        raise ConfigError(f"env.reward.gain_stride: {stride} does not divide the sensor's "
+                          f"{sensor.width}x{sensor.height} pixels", key="env.reward.gain_stride")
+    return PinholeCamera(sensor.width // stride, sensor.height // stride, sensor.hfov_deg, sensor.max_range)
+
+
 class ReconstructionEnv(ParallelEnv):
     metadata = {"name": "colmar_reconstruction_v0", "render_modes": [], "is_parallelizable": True}
 
@@ -83,6 +93,7 @@ class ReconstructionEnv(ParallelEnv):
         self.tsdf_config = TSDFConfig(voxel_size=config.map.voxel_size, block_resolution=config.map.block_resolution,
                                       trunc_voxels=config.map.trunc_voxels, depth_max=config.sensor.max_range)
         self.camera = camera_of(config)
+        self.reward_camera = reward_camera_of(config)
         self.possible_agents = [f"agent_{i}" for i in range(config.num_agents)]
         self.agents: list[str] = []
         self._observation_space = observation_space(config)
@@ -161,7 +172,7 @@ class ReconstructionEnv(ParallelEnv):
         extrinsics = extrinsic_matrices(self.poses)
         with stage("env.render"):
             depths, rgbs = self.scene.renderer.render(self.camera, extrinsics)
-        fusion = self.team_map.fuse_step(depths, rgbs, self.camera, extrinsics)
+        fusion = self.team_map.fuse_step(depths, rgbs, self.camera, extrinsics, self.reward_camera)
         with stage("env.coverage"):
             self.coverage.update(depths, self.camera, extrinsics)
         self.depths = depths
@@ -211,7 +222,8 @@ class ReconstructionEnv(ParallelEnv):
         """The reward terms of DESIGN.md (and the gained-pixel masks they start from) for this step."""
         config, reward_config, n_alive = self.config, self.config.reward, len(self.agents)
         gained = rewards.gained_pixels(fusion.depth_before, fusion.depth_after, config.map.voxel_size)
-        cells = [self.team_map.occupancy.cells_hit(fusion.depth_after[i], self.camera, extrinsics[i], gained[i])
+        cells = [self.team_map.occupancy.cells_hit(fusion.depth_after[i], self.reward_camera, extrinsics[i],
+                                                   gained[i])
                  for i in range(n_alive)]
         self.position_history.append(self.poses[:, :3].copy())
         terms = rewards.combine_terms(

@@ -9,6 +9,9 @@ from pathlib import Path
 from typing import Sequence
 
 from colmar import jsonout
+from colmar.config import from_dict, to_dict
+from colmar.env.config import EnvConfig
+from colmar.errors import ConfigError
 from colmar.eval.figures import plot_curves
 from colmar.eval.intervals import interval_estimates
 from colmar.eval.report import tables_markdown
@@ -59,10 +62,18 @@ class EpisodeStore:
     evaluated again runs only the episodes it lacks: after an interruption (Ctrl-C, a killed job, a lost
     machine), or with more methods, seeds, N or T (`colmar tables` after a table gains a row). An episode is
     found by its key, which names its method (with its policy file's content), scene, N, T and seed; the first
-    line is the env config, and a store of another env config is never reused. Code changes are not seen."""
+    line is the env config, and a store of another env config is never reused (an option added since, left at
+    its default, is the same config). Code changes are not seen."""
 
-    def __init__(self, path: Path, env_config: dict):
-        self.path, self.header = path, json.loads(jsonout.dumps({"env_config": env_config}))
+    def __init__(self, path: Path, env_config: EnvConfig):
+        self.path, self.header = path, json.loads(jsonout.dumps({"env_config": to_dict(env_config)}))
+        self.env_config = from_dict(EnvConfig, self.header["env_config"])  # as written: floats as the file has them
+
+    def _same_config(self, first_line: str) -> bool:
+        try:
+            return from_dict(EnvConfig, json.loads(first_line)["env_config"]) == self.env_config
+        except (json.JSONDecodeError, KeyError, TypeError, ConfigError):  # cut off, or an option since removed
+            return False
 
     def load(self) -> dict[str, tuple]:
         """{episode key: (row, curve)} of a store of this env config (rewritten without a line cut off by
@@ -70,10 +81,7 @@ class EpisodeStore:
         finished: dict[str, tuple] = {}
         if self.path.is_file():
             lines = self.path.read_text().splitlines()
-            try:
-                same = bool(lines) and json.loads(lines[0]) == self.header
-            except json.JSONDecodeError:
-                same = False
+            same = bool(lines) and self._same_config(lines[0])
             for line in lines[1:] if same else []:
                 try:
                     entry = json.loads(line)

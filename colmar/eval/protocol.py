@@ -65,7 +65,7 @@ def run_evaluation(methods, scenes: str, agents, budgets, seeds, out: str | Path
     episodes = plan_episodes(methods, sources, agents, budgets, seeds)
     digests = {method: method_file_digest(method) for method in methods if is_learned(method)}
     key_of = {episode: stored_key(episode, digests) for episode in episodes}
-    store = EpisodeStore(Path(out) / STORE_NAME, asdict(base))
+    store = EpisodeStore(Path(out) / STORE_NAME, base)
     finished = {key: result for key, result in store.load().items() if key in set(key_of.values())}
     todo = [episode for episode in episodes if key_of[episode] not in finished]
     if finished:

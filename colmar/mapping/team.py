@@ -20,8 +20,8 @@ from colmar.stages import stage
 
 @dataclass
 class FusionResult:
-    depth_before: np.ndarray  # (N, H, W) TSDF render before the step's fusion
-    depth_after: np.ndarray  # (N, H, W) TSDF render after it
+    depth_before: np.ndarray  # (N, h, w) TSDF render before the step's fusion, at the render camera's size
+    depth_after: np.ndarray  # (N, h, w) TSDF render after it
     newly_occupied: np.ndarray  # flat occupancy indices that became occupied
 
 
@@ -43,13 +43,16 @@ class TeamMap:
         self.frontier[:] = False
 
     def fuse_step(self, depths: np.ndarray, rgbs: np.ndarray, camera: PinholeCamera,
-                  extrinsics: np.ndarray) -> FusionResult:
+                  extrinsics: np.ndarray, render_camera: PinholeCamera | None = None) -> FusionResult:
+        """Fuse the (N, H, W) frames taken with `camera`; `render_camera` (default `camera`: the same pose and
+        field of view, possibly fewer pixels) is what d_before and d_after are rendered with."""
+        render_camera = render_camera or camera
         with stage("env.tsdf"):
             frames = [self.tsdf.frame(depth, camera, extrinsic) for depth, extrinsic in zip(depths, extrinsics)]
-            before = self._rendered_depths(camera, extrinsics, frames)
+            before = self._rendered_depths(render_camera, extrinsics, frames)
             for frame, rgb in zip(frames, rgbs):
                 self.tsdf.integrate_frame(frame, rgb, camera)
-            after = self._rendered_depths(camera, extrinsics, frames)
+            after = self._rendered_depths(render_camera, extrinsics, frames)
         with stage("env.occupancy"):
             state_before = self.occupancy.state.copy()
             newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
