@@ -32,6 +32,17 @@ def test_bench_rollout_reports_the_env_only_rate_and_where_a_worker_spends_its_t
     assert figure.stat().st_size > 10_000
 
 
+def test_bench_env_measures_the_env_under_overrides(capsys):
+    small = ["sensor.width=32", "sensor.height=32", "observation.map_size=32"]
+    args = ["bench", "env", "--scene", "procedural:3:rooms=1", "--steps", "6", "--json", *small]
+    assert main([*args, "reward.gain_stride=2"]) == 0
+    payload = last_json(capsys.readouterr().out)
+    assert payload["overrides"] == [*small, "reward.gain_stride=2"] and payload["resolution"] == 32
+    assert payload["agent_steps_per_s"] > 0 and payload["steps"] == 6
+    assert main([*args, "reward.gain_stride=3"]) == 2
+    assert "reward.gain_stride: 3 is not one of" in capsys.readouterr().err
+
+
 def test_bench_train_reports_end_to_end_over_env_only(capsys):
     assert main(["bench", "train", "--config", str(CI), "--iterations", "4", "--json", "train.workers=1",
                  *SMALL]) == 0

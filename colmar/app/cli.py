@@ -259,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     env_bench.add_argument("--steps", type=int, default=150, help="team steps measured (default 150)")
     env_bench.add_argument("--threads", type=int, default=1, help="CPU threads; 1 pins the process to one core")
     env_bench.add_argument("--json", action="store_true")
+    env_bench.add_argument("overrides", nargs="*", metavar="key.path=value",
+                           help="env config overrides, e.g. reward.gain_stride=2")
     env_bench.set_defaults(handler=_bench_env)
 
     rollout_bench = bench_commands.add_parser("rollout", help="collection throughput of 1 vs 2 Ray workers, "

@@ -59,7 +59,7 @@ def run_env_benchmark(args) -> int:
     from colmar.env import EnvConfig, ReconstructionEnv
     from colmar.scenes.spec import parse_one_scene
 
-    config = load_config(EnvConfig, None, [f"num_agents={args.agents}", f"budget={args.steps}"])
+    config = load_config(EnvConfig, None, [f"num_agents={args.agents}", f"budget={args.steps}", *args.overrides])
     env = ReconstructionEnv([parse_one_scene(args.scene, "bench env", args.up_axis, args.scale)], config)
     policy = RandomPolicy()
     observations, _ = env.reset(seed=0)
@@ -79,6 +79,7 @@ def run_env_benchmark(args) -> int:
                "peak_rss_mb": round(peak_rss_mib(), 1),
                "agents": config.num_agents, "steps": env.step_count, "scene": env.scene.name,
                "resolution": sensor.width, "voxel_size": grid.voxel_size, "threads": args.threads,
+               "overrides": args.overrides,
                **machine_description()}
     rows = [("agent-steps/s", f"{payload['agent_steps_per_s']:.1f}"),
             ("env ms / agent-step", f"{payload['step_ms']:.2f}"),
@@ -86,6 +87,7 @@ def run_env_benchmark(args) -> int:
             ("floor ratio", f"{payload['floor_ratio']:.2f}"),
             ("peak RSS", f"{payload['peak_rss_mb']:.0f} MB"),
             ("setting", f"{config.num_agents} agents, {env.step_count} steps, {sensor.width}x{sensor.height}, "
-                        f"{grid.voxel_size} m voxels, {args.threads} thread(s)")]
+                        f"{grid.voxel_size} m voxels, {args.threads} thread(s)"
+                        + (f", {' '.join(args.overrides)}" if args.overrides else ""))]
     report(f"env benchmark on {env.scene.name}", rows, payload, args.json)
     return 0
