@@ -75,6 +75,15 @@ def plot_intervals(rows: list[dict], methods: list[str], path_stem: Path) -> lis
     return written
 
 
+def _section(table, out: Path, rows: list[dict]) -> list[str]:
+    """The table's part of tables.md, with its interval figures (drawn into out/figures/NAME)."""
+    folder = out / table.name
+    figures = plot_intervals(rows, table.methods, out / "figures" / table.name)
+    return [f"## {table.title or table.name}", "", *([table.note, ""] if table.note else []),
+            f"`{equivalent_command(table, folder)}`", "", *(f"![{path.stem}](figures/{path.name})" for path in figures),
+            "", *_demoted((folder / "tables.md").read_text()), ""]
+
+
 def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_progress: bool = True,
                only: list[str] | None = None) -> tuple[str, Path | None]:
     """Evaluate every table of the preset (or the tables named in `only`) into `out`, resuming what is there.
@@ -97,7 +106,6 @@ def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_
     executor = ray_executor(workers)
     here = [table.name for table in chosen]
     rows_of: dict[str, list[dict]] = {}
-    sections: dict[str, list[str]] = {}
     for index, table in enumerate(preset.tables, start=1):
         folder = out / table.name
         stamp_path = folder / STAMP_NAME
@@ -120,16 +128,14 @@ def run_tables(preset_path: str | Path, out: str | Path, workers: int = 0, show_
                            executor=executor, config=configs[table.name], show_progress=show_progress)
             stamp_path.write_text(jsonout.dumps(stamp, indent=2) + "\n")
         rows_of[table.name] = [json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines()]
-        figures = plot_intervals(rows_of[table.name], table.methods, out / "figures" / table.name)
-        sections[table.name] = [f"## {table.title or table.name}", "", *([table.note, ""] if table.note else []),
-                                f"`{equivalent_command(table, folder)}`", "",
-                                *(f"![{path.stem}](figures/{path.name})" for path in figures), "",
-                                *_demoted((folder / "tables.md").read_text()), ""]
+    missing = [name for name in names if name not in rows_of]
+    # A table's figures and section; those of tables not evaluated here only when tables.md is written.
+    sections = {table.name: _section(table, out, rows_of[table.name]) for table in preset.tables
+                if table.name in here or (not missing and table.name in rows_of)}
     claims = [(claim.table, claim_line(claim, rows_of[claim.table])) for claim in preset.claims
               if claim.table in rows_of]
     evaluated = "\n".join([*(line for table, line in claims if table in here), "",
                            *(line for name in here for line in sections[name])])
-    missing = [name for name in names if name not in rows_of]
     if missing:
         print(f"{out / 'tables.md'}: not written, {len(missing)} of {len(names)} tables not evaluated yet "
               f"({', '.join(missing)}); `colmar tables` without --only evaluates them", file=sys.stderr, flush=True)
