@@ -109,6 +109,14 @@ def test_render_reproduces_the_fused_view(gt):
     assert np.mean(error < 0.1) >= 0.9
 
 
+@pytest.mark.parametrize("side", [12, 20, 36])  # 8 divides none: Open3D's range map would miss pixels
+def test_a_camera_whose_size_8_does_not_divide_renders_the_fused_view(gt, side):
+    camera = PinholeCamera(side, side, CAMERA.hfov_deg, CAMERA.max_range)
+    depth, _, extrinsic = gt.view(POSE_A, camera)
+    rendered, _ = fused(gt, POSE_A).render(camera, extrinsic, with_color=False)
+    assert close_fraction(rendered, depth) >= 0.85  # coarse pixels: the outer ring is a larger share
+
+
 def test_border_pixels_render(gt):
     # Regression for Open3D's unfused outer pixel ring (closed by edge padding).
     depth, _, extrinsic = gt.view(POSE_A)

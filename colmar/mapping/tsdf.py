@@ -53,7 +53,10 @@ o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
 # Render range: ray_cast starts each ray at its range-map minimum, so depth_min only
 # has to be positive.
 RENDER_DEPTH_MIN = 0.01
-# Range map cell = 8x8 pixels: 8x8 cells at 64x64, one 16x16 fragment per block.
+# Range map cell = 8x8 pixels: 8x8 cells at 64x64, one 16x16 fragment per block. ray_cast needs the
+# image size divisible by it (at 12x12 its range map misses pixels 8-11 and the whole render comes back
+# empty, or a call runs on for minutes), so a camera whose size 8 does not divide takes the largest of
+# 4, 2, 1 that does.
 RANGE_MAP_DOWN_FACTOR = 8
 RANGE_FRAGMENT_SIZE = 16  # Open3D's fragment edge, in range-map cells
 # Fragment capacity of the warm-up cast: above any frustum of a room-sized scene at the
@@ -101,6 +104,7 @@ class _CameraTensors:
     touch_intrinsic: o3d.core.Tensor  # for the block search, of the padded frame repeated (half a pixel is moot)
     frustum_tangents: np.ndarray  # (4,) tan of the right, left, bottom, top image bounds
     fragments_per_block: int  # upper bound of range-map fragments one block can take
+    range_map_down_factor: int  # pixels per range-map cell side: RANGE_MAP_DOWN_FACTOR, or what divides the size
 
 
 @dataclass(frozen=True)
@@ -125,9 +129,11 @@ def _camera_tensors(camera: PinholeCamera) -> _CameraTensors:
     touch[:2] *= TOUCH_REPEAT
     fx, fy, cx, cy = intrinsic[0, 0], intrinsic[1, 1], intrinsic[0, 2], intrinsic[1, 2]
     tangents = np.array([(camera.width - cx) / fx, cx / fx, (camera.height - cy) / fy, cy / fy])
-    cells = RANGE_MAP_DOWN_FACTOR * RANGE_FRAGMENT_SIZE
+    factor = next(f for f in (RANGE_MAP_DOWN_FACTOR, 4, 2, 1) if camera.width % f == 0 and camera.height % f == 0)
+    cells = factor * RANGE_FRAGMENT_SIZE
     fragments = math.ceil(camera.height / cells) * math.ceil(camera.width / cells)
-    return _CameraTensors(o3d.core.Tensor(render), o3d.core.Tensor(fuse), o3d.core.Tensor(touch), tangents, fragments)
+    return _CameraTensors(o3d.core.Tensor(render), o3d.core.Tensor(fuse), o3d.core.Tensor(touch), tangents, fragments,
+                          factor)
 
 
 def _pad_depth(depth: np.ndarray) -> np.ndarray:
@@ -295,7 +301,8 @@ class TSDFMap:
             block_coords, self._camera(camera).render_intrinsic, extrinsic, camera.width, camera.height,
             render_attributes=attributes, depth_scale=1.0, depth_min=RENDER_DEPTH_MIN,
             depth_max=self._depth_max(camera), weight_threshold=self.config.weight_threshold,
-            trunc_voxel_multiplier=self.config.trunc_voxels, range_map_down_factor=RANGE_MAP_DOWN_FACTOR,
+            trunc_voxel_multiplier=self.config.trunc_voxels,
+            range_map_down_factor=self._camera(camera).range_map_down_factor,
         )
 
     def render(self, camera: PinholeCamera, extrinsic: np.ndarray, block_coords: o3d.core.Tensor | None = None,
