@@ -11,7 +11,25 @@ import trimesh
 os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 os.environ.setdefault("WANDB_MODE", "offline")
 
+_EXIT_STATUS = pytest.StashKey[int]()
 SHARED_SCENES = Path(__file__).resolve().parents[1].parent / "shared" / "scenes"
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    session.config.stash[_EXIT_STATUS] = int(exitstatus)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_unconfigure(config):
+    # Once in CI (425 passed, summary printed) the process then died of SIGSEGV in the interpreter's own
+    # finalisation, where the native libraries the suite loads (Open3D, torch, Ray's core worker, gsplat)
+    # tear down their thread pools in no fixed order; `make test` then failed on a green run. Everything
+    # the run writes is written by now, so the finalisation is skipped, with pytest's own exit status.
+    if _EXIT_STATUS in config.stash:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(config.stash[_EXIT_STATUS])
 
 
 @pytest.fixture(autouse=True, scope="session")
