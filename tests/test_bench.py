@@ -4,6 +4,7 @@ import json
 from pathlib import Path
 
 from colmar.app.cli import main
+from tests.conftest import one_line_error
 
 CI = Path(__file__).resolve().parents[1] / "configs" / "ci.yaml"
 SMALL = ["env.sensor.width=32", "env.sensor.height=32", "env.observation.map_size=32", "env.budget=16",
@@ -95,6 +96,60 @@ def test_bench_splat_scaling_fits_a_multi_room_episode_to_its_own_views(tmp_path
     # a fit setting that does not exist stops the bench before any episode, naming it
     assert main(["bench", "splat-scaling", "--out", str(tmp_path / "bad"), "refine_evry=50"]) == 2
     assert "refine_evry" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
+def test_the_reference_variants_are_gsplats_own_defaults_scaled_to_the_steps():
+    """At gsplat's 30k steps the variants are the installed gsplat's DefaultStrategy and rasterization defaults;
+    at 3k they are those schedules scaled by 0.1, as simple_trainer's steps_scaler scales them."""
+    import inspect
+
+    from gsplat.rendering import rasterization
+    from gsplat.strategy import DefaultStrategy
+
+    from colmar.app.bench.splat_reference import reference_variants
+
+    def settings(iterations, name):
+        return dict(override.split("=") for override in reference_variants(iterations)[name][1])
+
+    strategy = DefaultStrategy()
+    assert settings(30_000, "gsplat-densify-schedule") == {
+        "refine_start_iter": str(strategy.refine_start_iter), "refine_stop_iter": str(strategy.refine_stop_iter),
+        "refine_every": str(strategy.refine_every), "reset_every": str(strategy.reset_every)}
+    assert settings(3000, "gsplat-densify-schedule") == {"refine_start_iter": "50", "refine_stop_iter": "1500",
+                                                         "refine_every": "10", "reset_every": "300"}
+    assert float(settings(3000, "gsplat-grow-grad2d")["grow_grad2d"]) == strategy.grow_grad2d
+    assert float(settings(3000, "gsplat-eps2d")["eps2d"]) == inspect.signature(rasterization).parameters["eps2d"].default
+    every = reference_variants(3000)
+    assert set(every["gsplat-all"][1]) == {o for name, (_, overrides) in every.items() if name != "gsplat-all"
+                                           for o in overrides}
+
+
+def test_bench_splat_reference_fits_each_variant_on_the_same_views(tmp_path, capsys):
+    """Issue 22's check against gsplat's reference settings, CI-sized: a small frontier episode, our defaults and
+    two of gsplat's settings, 60 fit steps each, two fits at a time."""
+    out = tmp_path / "reference"
+    figure = tmp_path / "reference.png"
+    assert main(["bench", "splat-reference", "--scene", "procedural:7", "--budget", "8", "--iterations", "60",
+                 "--variants", "gsplat-eps2d", "no-depth-loss", "--parallel", "2", "--out", str(out),
+                 "--figure", str(figure), "--json"]) == 0
+    payload = last_json(capsys.readouterr().out)
+    ours, eps2d, no_depth = payload["variants"]
+    assert [ours["variant"], eps2d["variant"], no_depth["variant"]] == ["ours", "gsplat-eps2d", "no-depth-loss"]
+    for row in payload["variants"]:
+        fitted = json.loads((out / f"fit_{row['variant']}" / "metrics.json").read_text())
+        assert fitted["views"] == payload["views"] == ours["views"] > 0  # every fit on the same episode
+        assert row["psnr"] == fitted["psnr"] and row["psnr_vs_ours"] == round(row["psnr"] - ours["psnr"], 2)
+        assert row["train_psnr"] > 10.0 and row["gaussians"] > 0
+    settings = {name: json.loads((out / f"fit_{name}" / "metrics.json").read_text())["fit_config"]
+                for name in ("ours", "gsplat-eps2d", "no-depth-loss")}
+    assert (settings["ours"]["eps2d"], settings["gsplat-eps2d"]["eps2d"]) == (0.01, 0.3)
+    assert (settings["ours"]["depth_weight"], settings["no-depth-loss"]["depth_weight"]) == (1.0, 0.0)
+    assert settings["gsplat-eps2d"]["depth_weight"] == 1.0  # one difference at a time
+    assert json.loads((out / "reference.json").read_text()) == payload["variants"]
+    assert figure.stat().st_size > 5_000
+    # a variant that does not exist: one line naming it, exit 2, before any episode or fit
+    assert main(["bench", "splat-reference", "--out", str(tmp_path / "bad"), "--variants", "gsplat-lr"]) == 2
+    assert "gsplat-lr" in one_line_error(capsys) and not (tmp_path / "bad").exists()
 
 
 def test_a_spawned_jobs_peak_memory_is_its_own_not_its_parents():

@@ -315,6 +315,34 @@ def build_parser() -> argparse.ArgumentParser:
                                help="fit settings for every fit, as `colmar reconstruct` takes them")
     scaling_bench.set_defaults(handler=_bench_splat_scaling)
 
+    reference_bench = bench_commands.add_parser(
+        "splat-reference", help="3DGS fit: our defaults vs gsplat's reference trainer, one difference at a time",
+        description="Fits one saved episode with our defaults, then with each setting where gsplat's "
+                    "examples/simple_trainer.py differs put back to gsplat's value (its schedules scaled to "
+                    "--iterations as its steps_scaler does), then with all of them; scores each on the same held-out "
+                    "views. A difference earns its place when gsplat's value costs held-out PSNR.")
+    reference_bench.add_argument("--episode", default=None, metavar="DIR",
+                                 help="a saved episode (colmar rollout --save-episode); default: a frontier episode "
+                                      "of --scene, saved in --out")
+    reference_bench.add_argument("--scene", default=None, metavar="SPEC",
+                                 help="scene of the episode (default ../shared/scenes/living-room.ply:up=y, the room "
+                                      "the defaults were tuned on; procedural:7 where it is missing)")
+    reference_bench.add_argument("--agents", type=int, default=2)
+    reference_bench.add_argument("--budget", type=int, default=100, help="episode steps (default 100)")
+    reference_bench.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    reference_bench.add_argument("--variants", nargs="+", default=None, metavar="NAME",
+                                 help="only these variants (default all: gsplat-lrs, gsplat-eps2d, no-depth-loss, "
+                                      "gsplat-init-opacity, gsplat-sh-degree, gsplat-densify-schedule, "
+                                      "gsplat-grow-grad2d, no-gaussian-budget, gsplat-all)")
+    reference_bench.add_argument("--iterations", type=int, default=3000, help="fit steps (default 3000, the default fit)")
+    reference_bench.add_argument("--parallel", type=int, default=1, help="fits at once, one core each (default 1)")
+    reference_bench.add_argument("--out", required=True, help="folder for the episode, the fits and reference.json")
+    reference_bench.add_argument("--figure", default=None, metavar="PNG",
+                                 help="draw each variant's held-out PSNR minus ours")
+    _add_overwrite_flag(reference_bench, "a reference run in --out (its fits and reference.json)")
+    reference_bench.add_argument("--json", action="store_true")
+    reference_bench.set_defaults(handler=_bench_splat_reference)
+
     reconstruct = commands.add_parser(
         "reconstruct", help="fit 3DGS to a saved episode; PSNR/SSIM/LPIPS/depth L1 on held-out test views",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -744,6 +772,13 @@ def _bench_splat_scaling(args) -> int:
 
     _check_output_folder(args.out, "--out", "scaling.json", args.overwrite)
     return run_splat_scaling_benchmark(args)
+
+
+def _bench_splat_reference(args) -> int:
+    from colmar.app.bench.splat_reference import run_splat_reference_benchmark
+
+    _check_output_folder(args.out, "--out", "reference.json", args.overwrite)
+    return run_splat_reference_benchmark(args)
 
 
 def _service(args) -> int:

@@ -1,5 +1,5 @@
 """The benchmarks' figures: where one agent-step's time goes (`bench rollout`), how a 3DGS fit scales with
-the scene (`bench splat-scaling`)."""
+the scene (`bench splat-scaling`), what each of gsplat's reference settings changes (`bench splat-reference`)."""
 
 from __future__ import annotations
 
@@ -69,6 +69,34 @@ def scaling_figure(rows: list[dict], path: str | Path) -> Path:
     axes[2].set_ylabel("PSNR (dB)")
     axes[2].legend(fontsize=8)
     figure.suptitle("3DGS fit against the scene's size")
+    figure.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def difference_bars(differences: dict[str, float], path: str | Path, title: str, unit: str) -> Path:
+    """One horizontal bar per entry (label -> signed difference against a baseline), losses red, gains green."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(differences)
+    values = [differences[label] for label in labels]
+    figure, axis = plt.subplots(figsize=(8, 1.2 + 0.45 * len(labels)))
+    axis.barh(range(len(labels)), values, color=["tab:green" if value > 0 else "tab:red" for value in values])
+    for position, value in enumerate(values):
+        axis.text(value, position, f" {value:+.2f} ", va="center", ha="left" if value > 0 else "right", fontsize=8)
+    axis.axvline(0, color="black", linewidth=0.8)
+    axis.set_yticks(range(len(labels)), labels)
+    axis.invert_yaxis()
+    span = max(abs(value) for value in values) or 1.0
+    axis.set_xlim(-1.3 * span, 1.3 * span)  # room for the labels on either side
+    axis.set_xlabel(unit)
+    axis.set_title(title, fontsize=10)
     figure.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
