@@ -6,6 +6,17 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def _saved(figure, path: str | Path) -> Path:
+    """Write `figure` to `path` (its folder made if missing) and free it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
 def stage_bars(bars: dict[str, dict[str, float]], path: str | Path, title: str) -> Path:
     """One stacked bar per entry of `bars` (label -> ms per agent-step of each stage), stages in one order
     and colour across bars, the total on top of each."""
@@ -33,11 +44,7 @@ def stage_bars(bars: dict[str, dict[str, float]], path: str | Path, title: str) 
     handles, labels = axis.get_legend_handles_labels()
     figure.legend(handles, labels, loc="center right", fontsize=8)
     figure.subplots_adjust(right=0.68)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
-    return path
+    return _saved(figure, path)
 
 
 def scaling_figure(rows: list[dict], path: str | Path) -> Path:
@@ -70,11 +77,7 @@ def scaling_figure(rows: list[dict], path: str | Path) -> Path:
     axes[2].legend(fontsize=8)
     figure.suptitle("3DGS fit against the scene's size")
     figure.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
-    return path
+    return _saved(figure, path)
 
 
 def difference_bars(differences: dict[str, float], path: str | Path, title: str, unit: str) -> Path:
@@ -98,8 +101,4 @@ def difference_bars(differences: dict[str, float], path: str | Path, title: str,
     axis.set_xlabel(unit)
     axis.set_title(title, fontsize=10)
     figure.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
-    return path
+    return _saved(figure, path)
