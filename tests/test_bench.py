@@ -147,6 +147,15 @@ def test_bench_splat_reference_fits_each_variant_on_the_same_views(tmp_path, cap
     assert settings["gsplat-eps2d"]["depth_weight"] == 1.0  # one difference at a time
     assert json.loads((out / "reference.json").read_text()) == payload["variants"]
     assert figure.stat().st_size > 5_000
+    # the same command again continues what it finished: every fit is reused, none refit
+    fitted_at = {name: (out / f"fit_{name}" / "metrics.json").stat().st_mtime_ns for name in settings}
+    assert main(["bench", "splat-reference", "--episode", str(out / "episode"), "--iterations", "60", "--variants",
+                 "gsplat-eps2d", "no-depth-loss", "--out", str(out), "--overwrite", "--json"]) == 0
+    printed = capsys.readouterr().out
+    assert "fitting 0 variants" in printed and "3 reused" in printed
+    again = last_json(printed)["variants"]
+    assert [(r["variant"], r["psnr"]) for r in again] == [(r["variant"], r["psnr"]) for r in payload["variants"]]
+    assert {name: (out / f"fit_{name}" / "metrics.json").stat().st_mtime_ns for name in settings} == fitted_at
     # a variant that does not exist: one line naming it, exit 2, before any episode or fit
     assert main(["bench", "splat-reference", "--out", str(tmp_path / "bad"), "--variants", "gsplat-lr"]) == 2
     assert "gsplat-lr" in one_line_error(capsys) and not (tmp_path / "bad").exists()

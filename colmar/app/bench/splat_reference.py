@@ -50,6 +50,23 @@ def reference_variants(iterations: int) -> dict[str, tuple[str, tuple[str, ...]]
     return variants
 
 
+def _finished_fit(folder: Path, episode: Path, config) -> dict | None:
+    """A fit this bench finished earlier in `folder`, of the same episode with the same settings (a long run that
+    was stopped is continued by the same command, without refitting what it finished); else None. Its peak memory
+    was not kept."""
+    path = folder / "metrics.json"
+    if not path.is_file():
+        return None
+    from colmar.splat.reconstruct import load_episode
+
+    metrics, (meta, views, _, _) = json.loads(path.read_text()), load_episode(episode)
+    same_episode = (metrics.get("scene"), metrics.get("views"), metrics.get("episode_coverage")) == (
+        meta["metrics"].get("scene"), len(views), meta["metrics"].get("coverage"))
+    if metrics.get("fit_config") != json.loads(json.dumps(config.resolved())) or not same_episode:
+        return None
+    return {**metrics, "fit_seconds": round(metrics["fit"]["seconds"], 1), "fit_peak_rss_mib": None}
+
+
 def _default_scene() -> str:
     if Path(DEFAULT_SCENE.split(":")[0]).exists():
         return DEFAULT_SCENE
@@ -88,9 +105,14 @@ def run_splat_reference_benchmark(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     names = ["ours", *chosen]
     overrides = {"ours": (), **{name: variants[name][1] for name in chosen}}
-    print(f"fitting {len(names)} variants, {args.parallel} at a time (one core each)", flush=True)
-    fits = on_single_cores([(fit_and_measure, (str(episode), str(out / f"fit_{name}"), args.iterations,
-                                               overrides[name])) for name in names], cores=args.parallel)
+    fits = {name: _finished_fit(out / f"fit_{name}", episode, fit_config(args.iterations, None, overrides[name]))
+            for name in names}
+    todo = [name for name in names if fits[name] is None]
+    print(f"fitting {len(todo)} variants, {args.parallel} at a time (one core each)"
+          + (f"; {len(names) - len(todo)} reused from {out}" if len(todo) < len(names) else ""), flush=True)
+    fits.update(zip(todo, on_single_cores([(fit_and_measure, (str(episode), str(out / f"fit_{name}"), args.iterations,
+                                                              overrides[name])) for name in todo], cores=args.parallel)))
+    fits = [fits[name] for name in names]
     ours = fits[0]
     rows = []
     for name, fit in zip(names, fits):
