@@ -5,7 +5,8 @@ gsplat's `examples/simple_trainer.py` (with its `DefaultStrategy`) is the field'
 defaults (`SplatFitConfig`) differ from it, each difference is put back to gsplat's value alone, then all at once,
 on the same saved episode, and scored on the same held-out test views. gsplat's schedules are for 30,000 steps; its
 `steps_scaler` scales them with the step count, and so do the variants here. A difference earns its place when
-putting gsplat's value back costs held-out PSNR.
+putting gsplat's value back costs held-out PSNR. The same command again (with --overwrite) reuses every fit it
+finished in --out with the same episode and settings, so a stopped run continues.
 """
 
 from __future__ import annotations
