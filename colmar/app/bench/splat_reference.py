@@ -51,18 +51,24 @@ def reference_variants(iterations: int) -> dict[str, tuple[str, tuple[str, ...]]
     return variants
 
 
-def _finished_fit(folder: Path, episode: Path, config) -> dict | None:
+def _episode_identity(episode: Path) -> tuple:
+    """(scene, views, coverage) of a saved episode, as a fit's metrics.json records them; loading it also stops
+    a missing or broken episode here, naming the file."""
+    from colmar.splat.reconstruct import load_episode
+
+    meta, views, _, _ = load_episode(episode)
+    return meta["metrics"].get("scene"), len(views), meta["metrics"].get("coverage")
+
+
+def _finished_fit(folder: Path, episode_identity: tuple, config) -> dict | None:
     """A fit this bench finished earlier in `folder`, of the same episode with the same settings (a long run that
     was stopped is continued by the same command, without refitting what it finished); else None. Its peak memory
     was not kept."""
     path = folder / "metrics.json"
     if not path.is_file():
         return None
-    from colmar.splat.reconstruct import load_episode
-
-    metrics, (meta, views, _, _) = json.loads(path.read_text()), load_episode(episode)
-    same_episode = (metrics.get("scene"), metrics.get("views"), metrics.get("episode_coverage")) == (
-        meta["metrics"].get("scene"), len(views), meta["metrics"].get("coverage"))
+    metrics = json.loads(path.read_text())
+    same_episode = (metrics.get("scene"), metrics.get("views"), metrics.get("episode_coverage")) == episode_identity
     if metrics.get("fit_config") != json.loads(json.dumps(config.resolved())) or not same_episode:
         return None
     return {**metrics, "fit_seconds": round(metrics["fit"]["seconds"], 1), "fit_peak_rss_mib": None}
@@ -86,15 +92,15 @@ def run_splat_reference_benchmark(args) -> int:
     unknown = [name for name in chosen if name not in variants]
     if unknown:
         raise ColmarError(f"--variants {unknown[0]}: not a reference variant (choose from {', '.join(variants)})")
-    for name in chosen:  # every variant's settings are valid before minutes of fitting
-        fit_config(args.iterations, None, variants[name][1])
+    names = ["ours", *chosen]
+    overrides = {"ours": (), **{name: variants[name][1] for name in chosen}}
+    # every variant's settings are valid before minutes of fitting
+    configs = {name: fit_config(args.iterations, None, overrides[name]) for name in names}
     out = Path(args.out)
     started = time.perf_counter()
     if args.episode:
-        from colmar.splat.reconstruct import load_episode
-
         episode = Path(args.episode)
-        load_episode(episode)  # a missing or broken episode stops here, naming the file
+        episode_identity = _episode_identity(episode)
         source = {"episode": str(episode)}
     else:
         spec = args.scene or _default_scene()
@@ -103,11 +109,9 @@ def run_splat_reference_benchmark(args) -> int:
         print(f"episode of {spec} (frontier, {args.agents} agents, {args.budget} steps)", flush=True)
         episode = out / "episode"
         source = save_frontier_episode(spec, episode, args.agents, args.budget, args.seed)
+        episode_identity = _episode_identity(episode)
     out.mkdir(parents=True, exist_ok=True)
-    names = ["ours", *chosen]
-    overrides = {"ours": (), **{name: variants[name][1] for name in chosen}}
-    fits = {name: _finished_fit(out / f"fit_{name}", episode, fit_config(args.iterations, None, overrides[name]))
-            for name in names}
+    fits = {name: _finished_fit(out / f"fit_{name}", episode_identity, configs[name]) for name in names}
     todo = [name for name in names if fits[name] is None]
     print(f"fitting {len(todo)} variants, {args.parallel} at a time (one core each)"
           + (f"; {len(names) - len(todo)} reused from {out}" if len(todo) < len(names) else ""), flush=True)
