@@ -263,14 +263,18 @@ def test_every_ablation_config_loads_and_changes_its_factors_only():
     full = load_config(ExperimentConfig, base)
     assert full == load_config(ExperimentConfig, CONFIGS / "colmar.yaml",
                                ["policy.hint=none", "train.iterations=60", "train.checkpoint_every=10"])
+    own_reward = ["env.reward.team_bonus=false", "env.reward.unique_coverage=false"]
+    # The session-21 diagnostics continue noncoop-400's weights for 200 updates.
+    continued = ["train.iterations=200", "train.checkpoint_every=20", "train.keep_checkpoints=10",
+                 "train.init_from=docs/runs/ablations/noncoop-400/policy.pt"]
     changed = {"noncoop": ["env.num_agents=1"], "no-unique-coverage": ["env.reward.unique_coverage=false"],
                "no-team-bonus": ["env.reward.team_bonus=false"], "no-penalties": ["env.reward.penalties=false"],
                "local-only": ["policy.inputs=local"], "global-only": ["policy.inputs=global"],
-               "own-reward": ["env.reward.team_bonus=false", "env.reward.unique_coverage=false"],
-               "own-reward-no-teammates": ["env.reward.team_bonus=false", "env.reward.unique_coverage=false",
-                                           "policy.inputs=no-teammates"],
-               "own-reward-masked": ["env.reward.team_bonus=false", "env.reward.unique_coverage=false",
-                                     "env.action_mask=true", "policy.action_masking=true"]}
+               "own-reward": own_reward, "own-reward-no-teammates": own_reward + ["policy.inputs=no-teammates"],
+               "own-reward-masked": own_reward + ["env.action_mask=true", "policy.action_masking=true"],
+               "noncoop-then-team": continued, "noncoop-longer": ["env.num_agents=1"] + continued,
+               "noncoop-then-team-own-reward": own_reward + continued,
+               "noncoop-then-team-no-contact-penalties": continued + ["env.reward.p_col=0", "env.reward.p_crowd=0"]}
     files = sorted(path for path in (CONFIGS / "ablations").glob("*.yaml") if path != base)
     assert {path.stem for path in files} == set(changed)
     for path in files:
