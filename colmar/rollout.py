@@ -42,7 +42,7 @@ class EpisodeRecorder:
         self.rgb, self.depth, self.poses, self.steps = [], [], [], []
         self.floor_maps = []  # the team's top-down occupancy/frontier map at every step (the viewer's floor)
 
-    def record(self, env: ReconstructionEnv) -> None:
+    def record(self, env: ReconstructionEnv, actions: dict | None = None) -> None:
         depth, rgb = env.scene.renderer.render(self.camera, extrinsic_matrices(env.poses),
                                                supersample=SAVED_VIEW_SUPERSAMPLE)
         self.rgb.append(rgb)
@@ -87,10 +87,11 @@ def _absolute(source):
 
 def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, progress=None,
                            save_episode: str | Path | None = None,
-                           figures: str | Path | None = None) -> tuple[dict, list]:
+                           figures: str | Path | None = None, observers=()) -> tuple[dict, list]:
     """`run_episode`, plus the episode's coverage curve (coverage % after each step, 4 decimals).
     With `save_episode`, the episode's RGB-D views, poses and metrics are written to that folder;
-    with `figures`, its map-progress and trajectory figures."""
+    with `figures`, its map-progress and trajectory figures. Each of `observers` gets
+    `record(env, actions)` at the start (actions None) and after every step (the actions just taken)."""
     from colmar.eval.figures import EpisodeMaps, plot_episode_maps
 
     policy = make_policy(method)
@@ -100,14 +101,15 @@ def run_episode_with_curve(method: str, scenes, config: EnvConfig, seed: int, pr
     observations, _ = env.reset(seed=seed, options={"scene_index": 0})
     recorder = EpisodeRecorder(env) if save_episode else None
     maps = EpisodeMaps() if figures else None
-    observers = [observer for observer in (recorder, maps) if observer]  # each records the start and every step
+    observers = [observer for observer in (recorder, maps, *observers) if observer]
     policy.reset(env, seed)
     for observer in observers:
-        observer.record(env)
+        observer.record(env, None)
     while env.agents:
-        observations, *_ = env.step(policy.act(env, observations))
+        actions = policy.act(env, observations)
+        observations, *_ = env.step(actions)
         for observer in observers:
-            observer.record(env)
+            observer.record(env, actions)
         if progress is not None:
             progress()
     metrics = env.episode_metrics()

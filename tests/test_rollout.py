@@ -401,6 +401,25 @@ def test_map_snapshots_are_taken_at_the_chosen_steps():
     assert ((maps.snapshots[3] != 0) <= (maps.snapshots[12] != 0)).all()
 
 
+def test_an_observer_sees_the_start_and_every_step_with_its_actions():
+    from colmar.env import EnvConfig
+    from colmar.rollout import run_episode_with_curve
+
+    class Observer:
+        def __init__(self):
+            self.seen = []
+
+        def record(self, env, actions):
+            self.seen.append((env.step_count, actions))
+
+    observer = Observer()
+    row, _ = run_episode_with_curve("random", "procedural:3:rooms=1", EnvConfig(num_agents=2, budget=5), 0,
+                                    observers=[observer])
+    assert [step for step, _ in observer.seen] == list(range(6)) and observer.seen[0][1] is None
+    assert all(sorted(actions) == ["agent_0", "agent_1"] for _, actions in observer.seen[1:])
+    assert row == run_episode_with_curve("random", "procedural:3:rooms=1", EnvConfig(num_agents=2, budget=5), 0)[0]
+
+
 def test_method_colmar_runs_the_shipped_policy_with_the_inputs_it_was_trained_with(capsys):
     from colmar.policy.pretrained import pretrained_path
 

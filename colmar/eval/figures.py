@@ -28,7 +28,7 @@ class EpisodeMaps:
         self.snapshots: dict[int, np.ndarray] = {}
         self.positions: list[np.ndarray] = []
 
-    def record(self, env) -> None:
+    def record(self, env, actions: dict | None = None) -> None:
         self.positions.append(env.poses[:, :2].copy())
         if env.step_count in self.steps or not env.agents:  # the last step too, if the budget is shorter
             self.snapshots[env.step_count] = env.team_map.top_down()

@@ -10,34 +10,35 @@ import json
 
 import numpy as np
 
-from colmar.baselines import make_policy
-from colmar.env import EnvConfig, ReconstructionEnv
+from colmar.env import EnvConfig
 from colmar.env.primitives import PRIMITIVES
+from colmar.rollout import run_episode_with_curve
 from colmar.scenes.spec import parse_scene_specs
 
 NAMES = [primitive[0] for primitive in PRIMITIVES]
 
 
+class ActionCounter:
+    """An episode observer: counts the primitives taken and sums the path each agent flies."""
+
+    def __init__(self, counts: collections.Counter):
+        self.counts, self.path, self.previous = counts, 0.0, None
+
+    def record(self, env, actions: dict | None) -> None:
+        if actions is not None:
+            self.counts.update(NAMES[action] for action in actions.values())
+            self.path += np.linalg.norm(env.poses[:, :3] - self.previous, axis=1)
+        self.previous = env.poses[:, :3].copy()
+
+
 def histogram(method: str, scenes: list, agents: int, budget: int) -> dict:
     counts, paths, coverages = collections.Counter(), [], []
+    config = EnvConfig(num_agents=agents, budget=budget, action_mask=True)  # as the tables run them
     for scene in scenes:
-        policy = make_policy(method)
-        config = EnvConfig(num_agents=agents, budget=budget, action_mask=True)  # as the tables run them
-        if hasattr(policy, "env_config_for"):  # a policy file runs with the inputs it was trained with
-            config = policy.env_config_for(config)
-        env = ReconstructionEnv([scene], config)
-        observations, _ = env.reset(seed=0, options={"scene_index": 0})
-        policy.reset(env, 0)
-        path = np.zeros(agents)
-        while env.agents:
-            actions = policy.act(env, observations)
-            counts.update(NAMES[action] for action in actions.values())
-            before = env.poses[:, :3].copy()
-            observations, *_ = env.step(actions)
-            path += np.linalg.norm(env.poses[:, :3] - before, axis=1)
-        paths.append(path.mean())
-        coverages.append(env.episode_metrics()["coverage"])
-        env.close()
+        counter = ActionCounter(counts)
+        row, _ = run_episode_with_curve(method, [scene], config, seed=0, observers=[counter])
+        paths.append(np.mean(counter.path))
+        coverages.append(row["coverage"])
     total = sum(counts.values())
     return {"method": method.split("@")[-1], "coverage": round(float(np.mean(coverages)), 1),
             "path_m_per_agent": round(float(np.mean(paths)), 1),
