@@ -312,3 +312,64 @@ def test_a_gain_stride_that_does_not_divide_the_sensor_is_a_config_error():
     config = EnvConfig(sensor=SensorConfig(width=66, height=64), reward=RewardConfig(gain_stride=4))
     with pytest.raises(ConfigError, match="env.reward.gain_stride: 4 does not divide the sensor's 66x64"):
         ReconstructionEnv(ONE_ROOM, config)
+
+
+def _teammate_behind(config: EnvConfig, seed: int) -> ReconstructionEnv:
+    """A 2-agent env with agent 1 half a metre behind agent 0, facing the same way: they see nearly the same."""
+    env = ReconstructionEnv(ONE_ROOM, config)
+    env.reset(seed=seed)
+
+    def moved(poses, action):
+        return apply_primitives(poses, np.full(len(poses), action), config.translation_step,
+                                np.deg2rad(config.rotation_step_deg), np.deg2rad(config.max_pitch_deg))
+
+    for _ in range(24):
+        behind = moved(moved(env.poses[:1], 1), 1)
+        if not blocked_by_scene(env.scene, env.poses[:1, :3], behind[:, :3], config.agent_radius).any():
+            break
+        env.poses[0] = moved(env.poses[:1], 6)[0]
+    env.poses[1] = behind[0]
+    return env
+
+
+def test_marginal_credit_gives_a_follower_only_what_its_own_frame_adds():
+    """Two agents turning together, one behind the other: the front one's view is nearly inside the rear one's.
+    Shared credit gives both the pixels their views gained; marginal credit gives a pixel to whoever fused it first
+    (agent 0 at step 0, agent 1 at step 1), so the front agent fusing second gains little."""
+    gained = {}
+    for credit in ("shared", "marginal"):
+        env = _teammate_behind(EnvConfig(num_agents=2, budget=4, reward=RewardConfig(credit=credit)), seed=3)
+        steps = [env.step({"agent_0": 6, "agent_1": 6})[4] for _ in range(2)]
+        gained[credit] = np.array([[infos[agent]["gained_pixels"] for agent in ("agent_0", "agent_1")]
+                                   for infos in steps])
+    shared, marginal = gained["shared"], gained["marginal"]
+    assert (shared > 200).all()  # both agents' views gain under shared credit
+    assert marginal[1, 0] < 0.5 * shared[1, 0]  # the front agent, fusing after the one behind it
+    assert marginal[0, 1] < 0.9 * shared[0, 1]  # the rear one, fusing second, loses what the front one added
+    assert abs(marginal[0, 0] - shared[0, 0]) < 0.05 * shared[0, 0]  # fusing first, about what shared credit shows
+
+
+def test_marginal_credit_moves_credit_between_agents_and_changes_nothing_else():
+    """The same moves give the same poses, observations and coverage; the team bonus is redistributed, its total
+    kept. With one agent, both credits are the same reward."""
+    actions = np.random.default_rng(5).integers(10, size=(20, 2))
+    traces = {}
+    for agents in (1, 2):
+        for credit in ("shared", "marginal"):
+            env = ReconstructionEnv(ONE_ROOM, EnvConfig(num_agents=agents, budget=20,
+                                                        reward=RewardConfig(credit=credit)))
+            observations, _ = env.reset(seed=2)
+            team, rewards, spatial = [], [], []
+            for step_actions in actions:
+                observations, reward, _, _, infos = env.step(dict(zip(env.agents, map(int, step_actions))))
+                team.append([infos[agent]["reward_terms"]["team"] for agent in infos])
+                rewards.append(list(reward.values()))
+                spatial.append(observations["agent_0"]["spatial"])
+            traces[agents, credit] = (np.array(team), np.array(rewards), np.array(spatial),
+                                      env.episode_metrics()["coverage"])
+    np.testing.assert_array_equal(traces[1, "shared"][1], traces[1, "marginal"][1])
+    shared, marginal = traces[2, "shared"], traces[2, "marginal"]
+    np.testing.assert_array_equal(shared[2], marginal[2])
+    assert shared[3] == marginal[3]
+    np.testing.assert_allclose(shared[0].sum(axis=1), marginal[0].sum(axis=1), atol=1e-9)
+    assert shared[0].sum() > 0.5 and not np.allclose(shared[0], marginal[0])  # gained, and split otherwise

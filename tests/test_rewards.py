@@ -74,3 +74,15 @@ def test_penalty_switch_and_total():
                                 RewardConfig(penalties=False))
     assert off["total"][0] == pytest.approx(0.4)
     assert set(terms) == {"coverage", "team", "stagnation", "collision", "crowding", "total"}
+
+
+def test_team_bonus_shares_split_each_new_cell_among_the_agents_that_hit_it():
+    new = np.array([1, 2, 3, 7])
+    hits = [np.array([1, 2, 5]), np.array([2, 3]), np.array([9])]
+    shares = rewards.team_bonus_shares(new, hits, CONFIG)
+    unit = CONFIG.w_team / CONFIG.team_cell_scale
+    np.testing.assert_allclose(shares, [1.5 * unit, 1.5 * unit, 0.0])  # cell 7 was hit by no frame: nobody's
+    # the team's total is what shared credit gives its three agents
+    assert rewards.team_bonus_shares(new[:3], hits, CONFIG).sum() == pytest.approx(3 * rewards.team_bonus(3, 3, CONFIG))
+    np.testing.assert_array_equal(rewards.team_bonus_shares(new, hits, RewardConfig(team_bonus=False)), 0.0)
+    np.testing.assert_array_equal(rewards.team_bonus_shares(np.array([], dtype=np.int64), hits, CONFIG), 0.0)

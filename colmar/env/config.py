@@ -47,6 +47,12 @@ class RewardConfig:
     unique_coverage: bool = option(True, "divide gains by overlap (off: plain g_lcov, an ablation)")
     team_bonus: bool = option(True, "add the team bonus (off: an ablation)")
     penalties: bool = option(True, "apply stagnation, collision and crowding penalties (off: an ablation)")
+    credit: str = option("shared", "who a step's gains are credited to. shared: DESIGN.md (every d_before before "
+                                   "all frames are fused, every d_after after; the team bonus split evenly). "
+                                   "marginal: frames are fused one agent at a time (the first agent rotates each "
+                                   "step), so an agent's gained pixels are what its own frame added to its view, and "
+                                   "each newly occupied cell's bonus is split among the agents whose frame hit it. "
+                                   "Both give one agent the same reward", choices=("shared", "marginal"))
     gain_stride: int = option(1, "render d_before and d_after at 1/stride of the sensor's width and height, so "
                                  "g_lcov is the gained fraction on that coarser pixel grid (1: DESIGN.md exactly; "
                                  "2 or 4: cheaper steps, the TSDF casts cost ~0.6x or ~0.3x)", choices=(1, 2, 4))

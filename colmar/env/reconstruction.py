@@ -172,7 +172,10 @@ class ReconstructionEnv(ParallelEnv):
         extrinsics = extrinsic_matrices(self.poses)
         with stage("env.render"):
             depths, rgbs = self.scene.renderer.render(self.camera, extrinsics)
-        fusion = self.team_map.fuse_step(depths, rgbs, self.camera, extrinsics, self.reward_camera)
+        order = None
+        if self.config.reward.credit == "marginal":  # who fuses first rotates, so no agent is always first
+            order = np.roll(np.arange(len(self.poses)), -self.step_count)
+        fusion = self.team_map.fuse_step(depths, rgbs, self.camera, extrinsics, self.reward_camera, order)
         with stage("env.coverage"):
             self.coverage.update(depths, self.camera, extrinsics)
         self.depths = depths
@@ -229,7 +232,7 @@ class ReconstructionEnv(ParallelEnv):
         terms = rewards.combine_terms(
             rewards.unique_coverage_gain(rewards.local_coverage_gain(gained), entered_new_cell,
                                          rewards.overlap_factors(cells), reward_config),
-            rewards.team_bonus(len(fusion.newly_occupied), n_alive, reward_config),
+            self._team_bonus(fusion, extrinsics),
             rewards.stagnation_penalty(
                 np.all(np.isclose(self.poses, previous), axis=1),
                 np.linalg.norm(self.position_history[-1] - self.position_history[0], axis=1),
@@ -238,6 +241,13 @@ class ReconstructionEnv(ParallelEnv):
             rewards.crowding_penalty(self.poses[:, :3], reward_config),
             reward_config)
         return terms, gained
+
+    def _team_bonus(self, fusion, extrinsics) -> float | np.ndarray:
+        if self.config.reward.credit == "shared":
+            return rewards.team_bonus(len(fusion.newly_occupied), len(self.agents), self.config.reward)
+        hits = [self.team_map.occupancy.cells_hit(depth, self.camera, extrinsic)
+                for depth, extrinsic in zip(self.depths, extrinsics)]
+        return rewards.team_bonus_shares(fusion.newly_occupied, hits, self.config.reward)
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         with stage("env.observations"):

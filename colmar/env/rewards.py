@@ -56,6 +56,17 @@ def team_bonus(newly_occupied_cells: int, n_alive: int, config: RewardConfig) ->
     return config.w_team * (newly_occupied_cells / config.team_cell_scale) / n_alive
 
 
+def team_bonus_shares(newly_occupied: np.ndarray, hits_per_agent: list[np.ndarray], config: RewardConfig) -> np.ndarray:
+    """b_team_i under marginal credit: each newly occupied cell's w_team / team_cell_scale split evenly among the
+    agents whose frame hit it (its Shapley value in the team's union of cells); the team's total is b_team's."""
+    shares = np.zeros(len(hits_per_agent))
+    if not config.team_bonus or not len(newly_occupied):
+        return shares
+    hit_by = np.stack([np.isin(newly_occupied, hits) for hits in hits_per_agent])  # (N, n_new)
+    hitters = np.maximum(hit_by.sum(axis=0), 1)  # a cell no frame hit (none should be) counts for nobody
+    return config.w_team * (hit_by / hitters).sum(axis=1) / config.team_cell_scale
+
+
 def stagnation_penalty(pose_unchanged: np.ndarray, window_displacement: np.ndarray, gained_any: np.ndarray,
                        translated: np.ndarray, config: RewardConfig) -> np.ndarray:
     """p_stag when the pose did not change, or on weak motion: a translation step whose net
@@ -79,15 +90,16 @@ def crowding_penalty(positions: np.ndarray, config: RewardConfig) -> np.ndarray:
     return config.p_crowd * np.maximum(0.0, 1.0 - nearest / config.crowd_radius)
 
 
-def combine_terms(unique_gain: np.ndarray, bonus: float, stagnation: np.ndarray, collision: np.ndarray,
+def combine_terms(unique_gain: np.ndarray, bonus: float | np.ndarray, stagnation: np.ndarray, collision: np.ndarray,
                   crowding: np.ndarray, config: RewardConfig) -> dict[str, np.ndarray]:
-    """All terms as arrays over agents plus their total; penalties are zero when switched off."""
+    """All terms as arrays over agents plus their total; penalties are zero when switched off. `bonus` is the
+    shared team bonus, or one share per agent."""
     n = len(unique_gain)
     if not config.penalties:
         stagnation, collision, crowding = np.zeros(n), np.zeros(n), np.zeros(n)
     terms = {
         "coverage": config.w_ucov * unique_gain,
-        "team": np.full(n, bonus),
+        "team": np.broadcast_to(np.asarray(bonus, dtype=np.float64), (n,)).copy(),
         "stagnation": -stagnation,
         "collision": -collision,
         "crowding": -crowding,

@@ -2,7 +2,7 @@
 
 `fuse_step` follows DESIGN.md's step semantics: every agent's `d_before` is
 rendered from the map as it was, all frames are fused, then every `d_after` is
-rendered from the updated map. Each render is bounded by the blocks the agent's
+rendered from the updated map (or, for marginal credit, one agent at a time). Each render is bounded by the blocks the agent's
 own frame touches (its frustum), which is what keeps a step cheap.
 """
 
@@ -43,16 +43,27 @@ class TeamMap:
         self.frontier[:] = False
 
     def fuse_step(self, depths: np.ndarray, rgbs: np.ndarray, camera: PinholeCamera,
-                  extrinsics: np.ndarray, render_camera: PinholeCamera | None = None) -> FusionResult:
+                  extrinsics: np.ndarray, render_camera: PinholeCamera | None = None,
+                  order: np.ndarray | None = None) -> FusionResult:
         """Fuse the (N, H, W) frames taken with `camera`; `render_camera` (default `camera`: the same pose and
-        field of view, possibly fewer pixels) is what d_before and d_after are rendered with."""
+        field of view, possibly fewer pixels) is what d_before and d_after are rendered with. With `order` (a
+        permutation of the agents), frames are fused one at a time in that order and each agent's d_before and
+        d_after bracket its own frame only: the same renders and integrations, in another sequence."""
         render_camera = render_camera or camera
         with stage("env.tsdf"):
             frames = [self.tsdf.frame(depth, camera, extrinsic) for depth, extrinsic in zip(depths, extrinsics)]
-            before = self._rendered_depths(render_camera, extrinsics, frames)
-            for frame, rgb in zip(frames, rgbs):
-                self.tsdf.integrate_frame(frame, rgb, camera)
-            after = self._rendered_depths(render_camera, extrinsics, frames)
+            if order is None:
+                before = self._rendered_depths(render_camera, extrinsics, frames)
+                for frame, rgb in zip(frames, rgbs):
+                    self.tsdf.integrate_frame(frame, rgb, camera)
+                after = self._rendered_depths(render_camera, extrinsics, frames)
+            else:
+                before, after = [None] * len(frames), [None] * len(frames)
+                for agent in order:
+                    before[agent] = self._rendered_depth(render_camera, extrinsics[agent], frames[agent])
+                    self.tsdf.integrate_frame(frames[agent], rgbs[agent], camera)
+                    after[agent] = self._rendered_depth(render_camera, extrinsics[agent], frames[agent])
+                before, after = np.stack(before), np.stack(after)
         with stage("env.occupancy"):
             state_before = self.occupancy.state.copy()
             newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
@@ -63,8 +74,10 @@ class TeamMap:
         return FusionResult(before, after, newly_occupied)
 
     def _rendered_depths(self, camera: PinholeCamera, extrinsics: np.ndarray, frames) -> np.ndarray:
-        return np.stack([self.tsdf.render(camera, extrinsic, frame.blocks, with_color=False)[0]
-                         for extrinsic, frame in zip(extrinsics, frames)])
+        return np.stack([self._rendered_depth(camera, extrinsic, frame) for extrinsic, frame in zip(extrinsics, frames)])
+
+    def _rendered_depth(self, camera: PinholeCamera, extrinsic: np.ndarray, frame) -> np.ndarray:
+        return self.tsdf.render(camera, extrinsic, frame.blocks, with_color=False)[0]
 
     def top_down(self) -> np.ndarray:
         return top_down(self.occupancy.state, self.frontier, *self.scene.flight_band)
