@@ -2,8 +2,9 @@
 
 `fuse_step` follows DESIGN.md's step semantics: every agent's `d_before` is
 rendered from the map as it was, all frames are fused, then every `d_after` is
-rendered from the updated map (or, for marginal credit, one agent at a time). Each render is bounded by the blocks the agent's
-own frame touches (its frustum), which is what keeps a step cheap.
+rendered from the updated map (for marginal credit, one agent at a time). Each
+render is bounded by the blocks the agent's own frame touches (its frustum),
+which is what keeps a step cheap.
 """
 
 from __future__ import annotations
