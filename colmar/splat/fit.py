@@ -69,8 +69,9 @@ class SplatFitConfig:
     # (one ray per pixel: 0.3 -> 0.01 +1.7 dB held-out; box-filtered views: 0.1 / 0.3 cost 0.5 / 1.7 dB)
     eps2d: float = option(0.01, "px^2 added to every projected covariance (gsplat's eps2d)", low=0.0)
     seed: int = option(0, "seed of the initial subsample and rotations and the view order", low=0)
-    # Learning rates. gsplat simple_trainer's rates are for 30k steps; in 3k, scales, opacities
-    # and colours must move faster (+0.7 dB).
+    # Learning rates. gsplat simple_trainer's rates are for 30k steps; in 3k, scales, opacities and colours
+    # move faster here. Held out, gsplat's rates win 0.3-0.4 dB on the living room and one procedural room
+    # but lose 1.8 dB on the bathroom (docs/results.md, session 22), so ours stay.
     lr_means: float = option(4e-4, "Adam rate of the means, times the scene scale", low=0.0)
     lr_means_final_factor: float = option(0.01, "the means' rate decays exponentially to this fraction",
                                           low=0.0, high=1.0)
