@@ -32,16 +32,16 @@ tables:
     overrides: [action_mask=true]
   - name: ablations
     title: "Ablations (pure PPO, one schedule)"
-    note: "Every variant trained with configs/ablations/base.yaml's schedule (the shipped recipe without the planner hint, 60 updates, 1 training seed) and one factor changed (configs/ablations/*.yaml); each acts as trained: by sampling, without the action mask (the penalties' effect on collisions must be able to show). Kept in docs/runs/ablations/."
-    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop", "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus", "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage", "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties", "ckpt:docs/runs/ablations/local-only/policy.pt@local-only", "ckpt:docs/runs/ablations/global-only/policy.pt@global-only"]
+    note: "Every variant trained with configs/ablations/base.yaml's schedule (the shipped recipe without the planner hint, 60 updates, 1 training seed) and one factor changed (configs/ablations/*.yaml); each acts as trained: by sampling, without the action mask (the penalties' effect on collisions must be able to show). Kept in docs/runs/ablations/. marginal-credit is the full model with env.reward.credit=marginal (each agent paid only for what its own frame adds; the first 60 updates of `colmar train --config configs/ablations/base.yaml --iterations 400 env.reward.credit=marginal`, whose learning rate is constant)."
+    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop", "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus", "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage", "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties", "ckpt:docs/runs/ablations/local-only/policy.pt@local-only", "ckpt:docs/runs/ablations/global-only/policy.pt@global-only", "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit"]
     scenes: procedural-eval:8
     agents: [2]
     budgets: [100]
     seeds: 3
   - name: cooperation-n4
     title: "Cooperative vs non-cooperative at N = 4 (pure PPO, the ablations' schedule)"
-    note: "The full model and the non-cooperative variant of the ablations (configs/ablations/base.yaml and noncoop.yaml, trained at N = 2 and N = 1), run by a team of 4; each acts as trained: by sampling, without the action mask."
-    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop"]
+    note: "The full model and the non-cooperative variant of the ablations (configs/ablations/base.yaml and noncoop.yaml, trained at N = 2 and N = 1), run by a team of 4, and marginal-credit (base.yaml with env.reward.credit=marginal, 60 updates at N = 2); each acts as trained: by sampling, without the action mask."
+    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop", "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit"]
     scenes: procedural-eval:8
     agents: [4]
     budgets: [100]
@@ -308,6 +308,28 @@ claims:
     paper: "(not in the paper: DESIGN.md's shared credit against each agent paid for its own frame)"
     better: "ckpt:docs/runs/ablations/noncoop-then-team-marginal-credit/policy.pt@noncoop-then-team-marginal-credit"
     worse: "ckpt:docs/runs/ablations/noncoop-then-team/policy.pt@noncoop-then-team"
+    agents: 4
+  - table: ablations
+    claim: "marginal credit beats shared credit, pure PPO, 60 updates (N = 2)"
+    paper: "(not in the paper: DESIGN.md's shared credit against each agent paid for its own frame)"
+    better: "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit"
+    worse: "ckpt:docs/runs/ablations/base/policy.pt@full"
+  - table: ablations
+    claim: "with marginal credit, cooperative training beats a single-agent policy shared at test, pure PPO, 60 updates (N = 2)"
+    paper: "80.9 vs 73.8 % coverage"
+    better: "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit"
+    worse: "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop"
+  - table: cooperation-n4
+    claim: "marginal credit beats shared credit, pure PPO, 60 updates (N = 4)"
+    paper: "(not in the paper: DESIGN.md's shared credit against each agent paid for its own frame)"
+    better: "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit"
+    worse: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    agents: 4
+  - table: cooperation-n4
+    claim: "with marginal credit, cooperative training beats a single-agent policy shared at test, pure PPO, 60 updates (N = 4)"
+    paper: "80.9 vs 73.8 % coverage"
+    better: "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit"
+    worse: "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop"
     agents: 4
   - table: scaling-agents
     claim: "COLMAR beats the frontier baseline with one agent"
