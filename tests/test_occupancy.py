@@ -286,6 +286,20 @@ def test_open3d_box_room_batch_equals_sequential():
     assert np.count_nonzero(batch.state[1:-1, 1:-1, 1:-1] == FREE) > 20000
 
 
+def test_integrate_many_returns_each_frames_hit_cells():
+    """What marginal credit's team bonus reads: the cells each frame hit, as `cells_hit` finds them."""
+    camera = PinholeCamera()
+    extrinsics = random_extrinsics(3, seed=1)
+    depths = render_box_room(camera, extrinsics)
+    new, hits_per_frame = OccupancyGrid(ROOM).integrate_many(depths, camera, extrinsics, return_hits=True)
+    reference = OccupancyGrid(ROOM)
+    assert len(hits_per_frame) == 3
+    for hits, depth, extrinsic in zip(hits_per_frame, depths, extrinsics):
+        np.testing.assert_array_equal(np.unique(hits), reference.cells_hit(depth, camera, extrinsic))
+    np.testing.assert_array_equal(new, np.unique(np.concatenate(hits_per_frame)))
+    assert len(new) > 100
+
+
 # ---------------------------------------------------------------- frontier
 
 

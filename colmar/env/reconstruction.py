@@ -232,7 +232,7 @@ class ReconstructionEnv(ParallelEnv):
         terms = rewards.combine_terms(
             rewards.unique_coverage_gain(rewards.local_coverage_gain(gained), entered_new_cell,
                                          rewards.overlap_factors(cells), reward_config),
-            self._team_bonus(fusion, extrinsics),
+            self._team_bonus(fusion),
             rewards.stagnation_penalty(
                 np.all(np.isclose(self.poses, previous), axis=1),
                 np.linalg.norm(self.position_history[-1] - self.position_history[0], axis=1),
@@ -242,12 +242,10 @@ class ReconstructionEnv(ParallelEnv):
             reward_config)
         return terms, gained
 
-    def _team_bonus(self, fusion, extrinsics) -> float | np.ndarray:
+    def _team_bonus(self, fusion) -> float | np.ndarray:
         if self.config.reward.credit == "shared":
             return rewards.team_bonus(len(fusion.newly_occupied), len(self.agents), self.config.reward)
-        hits = [self.team_map.occupancy.cells_hit(depth, self.camera, extrinsic)
-                for depth, extrinsic in zip(self.depths, extrinsics)]
-        return rewards.team_bonus_shares(fusion.newly_occupied, hits, self.config.reward)
+        return rewards.team_bonus_shares(fusion.newly_occupied, fusion.hits_per_frame, self.config.reward)
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         with stage("env.observations"):

@@ -165,12 +165,15 @@ class OccupancyGrid:
     def integrate(self, depth: np.ndarray, camera: PinholeCamera, extrinsic: np.ndarray) -> np.ndarray:
         """Fuse one (H, W) z-depth frame; sorted int64 flat indices of cells newly OCCUPIED."""
         depths, extrinsics = _check_frame(depth, camera, extrinsic)
-        return self._fuse(depths, camera, extrinsics)
+        return self._fuse(depths, camera, extrinsics)[0]
 
-    def integrate_many(self, depths: np.ndarray, camera: PinholeCamera, extrinsics: np.ndarray) -> np.ndarray:
-        """Fuse (N, H, W) frames at once; sorted union of the cells newly OCCUPIED."""
+    def integrate_many(self, depths: np.ndarray, camera: PinholeCamera, extrinsics: np.ndarray,
+                       return_hits: bool = False):
+        """Fuse (N, H, W) frames at once; sorted union of the cells newly OCCUPIED. With `return_hits`, also the
+        list of each frame's in-grid hit cells (flat indices, unsorted, may repeat: the set `cells_hit` gives)."""
         depths, extrinsics = _check_frames(depths, camera, extrinsics)
-        return self._fuse(depths, camera, extrinsics)
+        new, hits_per_frame = self._fuse(depths, camera, extrinsics)
+        return (new, hits_per_frame) if return_hits else new
 
     def cells_hit(self, depth: np.ndarray, camera: PinholeCamera, extrinsic: np.ndarray, mask=None) -> np.ndarray:
         """Sorted unique flat indices of the in-grid cells the (masked) valid pixels' points fall in."""
@@ -182,23 +185,25 @@ class OccupancyGrid:
         flat = self.spec.flat_index(_surface_points(depths[0], camera, extrinsics[0], mask))
         return _unique(flat[flat >= 0])
 
-    def _fuse(self, depths: np.ndarray, camera: PinholeCamera, extrinsics: np.ndarray) -> np.ndarray:
+    def _fuse(self, depths: np.ndarray, camera: PinholeCamera, extrinsics: np.ndarray
+              ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """(sorted cells newly OCCUPIED, each frame's in-grid hit cells)."""
         state = self.state.reshape(-1)
         # Carved cells are scattered into a scratch mask (scatter alone is ~2x cheaper
         # than gather + max + scatter), merged with max so occupied stays occupied.
         carved = np.zeros_like(state)
-        hits = [np.empty(0, dtype=np.int64)]
+        hits_per_frame = []
         for depth, extrinsic in zip(depths, extrinsics):
             points = _surface_points(depth, camera, extrinsic)
             self._carve(camera_center(extrinsic), points, carved)
-            hits.append(self.spec.flat_index(points))
+            flat = self.spec.flat_index(points)
+            hits_per_frame.append(flat[flat >= 0])
         np.maximum(state, carved, out=state)
         # Hits go last, so a surface seen by any frame of the batch wins over its carving.
-        hit = np.concatenate(hits)
-        hit = _unique(hit[hit >= 0])
+        hit = _unique(np.concatenate([np.empty(0, dtype=np.int64), *hits_per_frame]))
         new = hit[state[hit] != OCCUPIED]
         state[hit] = OCCUPIED
-        return new
+        return new, hits_per_frame
 
     def _carve(self, center: np.ndarray, points: np.ndarray, carved: np.ndarray) -> None:
         """Set `carved` (flat) to FREE at every cell each ray center -> point passes through.

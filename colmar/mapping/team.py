@@ -24,6 +24,7 @@ class FusionResult:
     depth_before: np.ndarray  # (N, h, w) TSDF render before the step's fusion, at the render camera's size
     depth_after: np.ndarray  # (N, h, w) TSDF render after it
     newly_occupied: np.ndarray  # flat occupancy indices that became occupied
+    hits_per_frame: list[np.ndarray]  # each agent's frame's in-grid occupancy hit cells (flat, may repeat)
 
 
 class TeamMap:
@@ -67,12 +68,12 @@ class TeamMap:
                 before, after = np.stack(before), np.stack(after)
         with stage("env.occupancy"):
             state_before = self.occupancy.state.copy()
-            newly_occupied = self.occupancy.integrate_many(depths, camera, extrinsics)
+            newly_occupied, hits_per_frame = self.occupancy.integrate_many(depths, camera, extrinsics, return_hits=True)
         with stage("env.frontier"):
             changed = np.flatnonzero(state_before != self.occupancy.state)
             self.frontier = updated_frontier(self.frontier, self.occupancy.state, self.scene.flight_mask, changed,
                                              self.min_frontier_cluster)
-        return FusionResult(before, after, newly_occupied)
+        return FusionResult(before, after, newly_occupied, hits_per_frame)
 
     def _rendered_depths(self, camera: PinholeCamera, extrinsics: np.ndarray, frames) -> np.ndarray:
         return np.stack([self._rendered_depth(camera, extrinsic, frame) for extrinsic, frame in zip(extrinsics, frames)])
