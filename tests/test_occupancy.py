@@ -286,6 +286,20 @@ def test_open3d_box_room_batch_equals_sequential():
     assert np.count_nonzero(batch.state[1:-1, 1:-1, 1:-1] == FREE) > 20000
 
 
+def test_the_compiled_carve_frees_the_cells_the_numpy_reference_frees(monkeypatch):
+    """The numba scatter is the reference's arithmetic in a loop: the same map, cell for cell."""
+    camera = PinholeCamera(width=96, height=72)
+    extrinsics = random_extrinsics(12, seed=4)
+    depths = render_box_room(camera, extrinsics)
+    compiled = OccupancyGrid(ROOM)
+    compiled.integrate_many(depths, camera, extrinsics)
+    monkeypatch.setattr(OccupancyGrid, "_scatter_ragged", OccupancyGrid._scatter_ragged_reference)
+    reference = OccupancyGrid(ROOM)
+    reference.integrate_many(depths, camera, extrinsics)
+    np.testing.assert_array_equal(compiled.state, reference.state)
+    assert np.count_nonzero(reference.state == FREE) > 20000
+
+
 def test_integrate_many_returns_each_frames_hit_cells():
     """What marginal credit's team bonus reads: the cells each frame hit, as `cells_hit` finds them."""
     camera = PinholeCamera()

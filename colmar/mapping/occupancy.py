@@ -2,7 +2,7 @@
 
 Cells are UNKNOWN, FREE or OCCUPIED. Each valid depth ray frees every cell it passes
 through from the camera centre up to half a cell before its surface point (exact
-traversal, vectorised over rays), and the surface cell becomes OCCUPIED. Occupied
+traversal: the crossings vectorised over rays, scattered by a compiled loop), and the surface cell becomes OCCUPIED. Occupied
 cells are never carved back to free. Flat indices are C-order (x slowest, z fastest)
 into the (nx, ny, nz) state array.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -259,7 +260,14 @@ class OccupancyGrid:
     def _scatter_ragged(
         self, counts: np.ndarray, offset: np.ndarray, slope: np.ndarray, carved: np.ndarray
     ) -> None:
-        """carved[cell(offset_i + j * slope_i)] = FREE for j < counts_i, for every segment i.
+        """carved[cell(offset_i + j * slope_i)] = FREE for j < counts_i, for every segment i (compiled)."""
+        _, ny, nz = self.spec.shape
+        _scatter_ragged_kernel(counts, offset, slope, ny, nz, carved, FREE)
+
+    def _scatter_ragged_reference(
+        self, counts: np.ndarray, offset: np.ndarray, slope: np.ndarray, carved: np.ndarray
+    ) -> None:
+        """`_scatter_ragged` in numpy, the kernel's reference (tests check they carve the same cells).
 
         The ragged j ranges come from repeat/cumsum instead of a per-segment loop, in
         batches of about CHUNK_EVENTS crossings to keep temporaries small.
@@ -450,3 +458,21 @@ class VisitMap:
         out = np.zeros((len(ix), len(iy)), dtype=np.uint8)
         out[np.ix_(okx, oky)] = self.visited[np.ix_(ix[okx], iy[oky])]
         return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _scatter_ragged_kernel(counts, offset, slope, ny, nz, carved, value):
+    """carved[flat(int(offset[:, i] + j * slope[:, i]))] = value for j < counts[i]. The same float32 product
+    then sum as the numpy reference (no fastmath, so no fused multiply-add): the same cells to the bit. The
+    segment's terms are read once into locals: re-read per crossing (the writes may alias them, for all the
+    compiler knows) the loop ran 2.4x slower."""
+    for i in range(counts.shape[0]):
+        slope_x, slope_y, slope_z = slope[0, i], slope[1, i], slope[2, i]
+        offset_x, offset_y, offset_z = offset[0, i], offset[1, i], offset[2, i]
+        for j in range(counts[i]):
+            step = np.float32(j)
+            # Positions lie in the clipped box (>= 0), where truncation is floor, as in the reference.
+            x = int(slope_x * step + offset_x)
+            y = int(slope_y * step + offset_y)
+            z = int(slope_z * step + offset_z)
+            carved[(x * ny + y) * nz + z] = value
