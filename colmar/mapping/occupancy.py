@@ -2,9 +2,9 @@
 
 Cells are UNKNOWN, FREE or OCCUPIED. Each valid depth ray frees every cell it passes
 through from the camera centre up to half a cell before its surface point (exact
-traversal: the crossings vectorised over rays, scattered by a compiled loop), and the surface cell becomes OCCUPIED. Occupied
-cells are never carved back to free. Flat indices are C-order (x slowest, z fastest)
-into the (nx, ny, nz) state array.
+traversal: the crossings vectorised over rays, scattered by a compiled loop), and the
+surface cell becomes OCCUPIED. Occupied cells are never carved back to free. Flat
+indices are C-order (x slowest, z fastest) into the (nx, ny, nz) state array.
 """
 
 from __future__ import annotations
