@@ -287,17 +287,39 @@ def test_open3d_box_room_batch_equals_sequential():
 
 
 def test_the_compiled_carve_frees_the_cells_the_numpy_reference_frees(monkeypatch):
-    """The numba scatter is the reference's arithmetic in a loop: the same map, cell for cell."""
+    """The numba carve is the reference's arithmetic one ray at a time: the same map, cell for cell."""
     camera = PinholeCamera(width=96, height=72)
     extrinsics = random_extrinsics(12, seed=4)
     depths = render_box_room(camera, extrinsics)
     compiled = OccupancyGrid(ROOM)
     compiled.integrate_many(depths, camera, extrinsics)
-    monkeypatch.setattr(OccupancyGrid, "_scatter_ragged", OccupancyGrid._scatter_ragged_reference)
+    monkeypatch.setattr(OccupancyGrid, "_carve", OccupancyGrid._carve_reference)
     reference = OccupancyGrid(ROOM)
     reference.integrate_many(depths, camera, extrinsics)
     np.testing.assert_array_equal(compiled.state, reference.state)
     assert np.count_nonzero(reference.state == FREE) > 20000
+
+
+def test_the_compiled_carve_matches_the_reference_on_rays_the_room_never_casts():
+    """Cameras outside the grid and on cell faces, rays along an axis, points at the camera: still equal."""
+    rng = np.random.default_rng(3)
+    grid = OccupancyGrid(ROOM)
+    lo, hi = ROOM.origin - 1.0, ROOM.origin + np.asarray(ROOM.shape) * ROOM.cell_size + 1.0
+    for trial in range(30):
+        center = rng.uniform(lo, hi)
+        if trial % 2:
+            center = np.round(center, 1)  # on cell faces
+        points = rng.uniform(lo, hi, (600, 3))
+        points[:100, 1:] = center[1:]  # along x
+        points[100:200, 0] = center[0]  # in a plane of constant x
+        points[200:220] = center  # no ray
+        points[300:400] = np.round(points[300:400], 1)
+        compiled, reference = np.zeros(ROOM.num_cells, np.uint8), np.zeros(ROOM.num_cells, np.uint8)
+        grid._carve(center, points, compiled)
+        with np.errstate(invalid="ignore"):  # the reference's NaN direction of a point at the camera
+            grid._carve_reference(center, points, reference)
+        np.testing.assert_array_equal(compiled, reference)
+    assert np.count_nonzero(reference) > 1000
 
 
 def test_integrate_many_returns_each_frames_hit_cells():

@@ -2,7 +2,7 @@
 
 Cells are UNKNOWN, FREE or OCCUPIED. Each valid depth ray frees every cell it passes
 through from the camera centre up to half a cell before its surface point (exact
-traversal: the crossings vectorised over rays, scattered by a compiled loop), and the
+traversal, one compiled loop over the rays beside its numpy reference), and the
 surface cell becomes OCCUPIED. Occupied cells are never carved back to free. Flat
 indices are C-order (x slowest, z fastest) into the (nx, ny, nz) state array.
 """
@@ -213,9 +213,16 @@ class OccupancyGrid:
         cell entered at each cell-boundary crossing. Sampling once per cell length skipped
         ~5 % of the cells a frame passes through, leaving interior holes that showed up as
         2-3x too many frontier cells. A ray runs over [t_lo, t_hi]: clipped to the grid and
-        stopped MARGIN_CELLS before the surface. Work is on per-axis 1-D arrays: numpy
-        broadcasting and masking over (3, M) arrays cost 3-5x more per element here.
+        stopped MARGIN_CELLS before the surface. Compiled (`_carve_kernel`, one ray at a time);
+        `_carve_reference` is the same arithmetic in numpy.
         """
+        spec = self.spec
+        start = (center - spec.origin) / spec.cell_size
+        _carve_kernel(start, center, np.ascontiguousarray(points), spec.cell_size, spec.shape, carved, FREE)
+
+    def _carve_reference(self, center: np.ndarray, points: np.ndarray, carved: np.ndarray) -> None:
+        """`_carve` in numpy, the kernel's reference (tests check they carve the same cells). Work is on
+        per-axis 1-D arrays: numpy broadcasting and masking over (3, M) arrays cost 3-5x more per element."""
         spec = self.spec
         # Cell units: a position's cell index is its floor.
         start = (center - spec.origin) / spec.cell_size
@@ -260,14 +267,7 @@ class OccupancyGrid:
     def _scatter_ragged(
         self, counts: np.ndarray, offset: np.ndarray, slope: np.ndarray, carved: np.ndarray
     ) -> None:
-        """carved[cell(offset_i + j * slope_i)] = FREE for j < counts_i, for every segment i (compiled)."""
-        _, ny, nz = self.spec.shape
-        _scatter_ragged_kernel(counts, offset, slope, ny, nz, carved, FREE)
-
-    def _scatter_ragged_reference(
-        self, counts: np.ndarray, offset: np.ndarray, slope: np.ndarray, carved: np.ndarray
-    ) -> None:
-        """`_scatter_ragged` in numpy, the kernel's reference (tests check they carve the same cells).
+        """carved[cell(offset_i + j * slope_i)] = FREE for j < counts_i, for every segment i.
 
         The ragged j ranges come from repeat/cumsum instead of a per-segment loop, in
         batches of about CHUNK_EVENTS crossings to keep temporaries small.
@@ -461,18 +461,63 @@ class VisitMap:
 
 
 @numba.njit(cache=True, nogil=True)
-def _scatter_ragged_kernel(counts, offset, slope, ny, nz, carved, value):
-    """carved[flat(int(offset[:, i] + j * slope[:, i]))] = value for j < counts[i]. The same float32 product
-    then sum as the numpy reference (no fastmath, so no fused multiply-add): the same cells to the bit. The
-    segment's terms are read once into locals: re-read per crossing (the writes may alias them, for all the
-    compiler knows) the loop ran 2.4x slower."""
-    for i in range(counts.shape[0]):
-        slope_x, slope_y, slope_z = slope[0, i], slope[1, i], slope[2, i]
-        offset_x, offset_y, offset_z = offset[0, i], offset[1, i], offset[2, i]
-        for j in range(counts[i]):
-            step = np.float32(j)
-            # Positions lie in the clipped box (>= 0), where truncation is floor, as in the reference.
-            x = int(slope_x * step + offset_x)
-            y = int(slope_y * step + offset_y)
-            z = int(slope_z * step + offset_z)
-            carved[(x * ny + y) * nz + z] = value
+def _carve_kernel(start, center, points, cell_size, shape, carved, value):
+    """`OccupancyGrid._carve_reference` one ray at a time: carved[cell] = value along each ray center ->
+    points[i]. The same float64 steps, the same float32 crossing positions (product then sum; no fastmath, so
+    no fused multiply-add): the same cells to the bit, with no (3, M) temporaries. A segment's terms live in
+    locals: read back from arrays per crossing (the writes may alias them, for all the compiler knows) the
+    loop ran 2.4x slower."""
+    nx, ny, nz = shape
+    box = (nx - BOX_EPS, ny - BOX_EPS, nz - BOX_EPS)
+    direction = np.empty(3)
+    first = np.empty(3, np.int64)
+    for i in range(points.shape[0]):
+        dx = (points[i, 0] - center[0]) / cell_size
+        dy = (points[i, 1] - center[1]) / cell_size
+        dz = (points[i, 2] - center[2]) / cell_size
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        if not length > 0.0:  # a point at the camera: no ray (the reference's NaN direction)
+            continue
+        direction[0], direction[1], direction[2] = dx / length, dy / length, dz / length
+        # _clip_to_box: slabs; a zero component's tiny slope spans +-1e12 inside its faces, nothing outside.
+        t_lo, t_hi = 0.0, np.inf
+        for a in range(3):
+            inverse = 1.0 / (1e-12 if direction[a] == 0.0 else direction[a])
+            t0 = -start[a] * inverse
+            t1 = (box[a] - start[a]) * inverse
+            t_lo = max(t_lo, min(t0, t1))
+            t_hi = min(t_hi, max(t0, t1))
+        t_hi = min(t_hi, length - MARGIN_CELLS)
+        if not t_hi >= t_lo:
+            continue
+        for a in range(3):  # positions stay inside the clipped box, so truncation is floor
+            first[a] = int(start[a] + t_lo * direction[a])
+        carved[(first[0] * ny + first[1]) * nz + first[2]] = value
+        for a in range(3):
+            crossings = abs(int(start[a] + t_hi * direction[a]) - first[a])
+            if crossings == 0:
+                continue
+            # Crossing j of axis a enters cell first + sign * (j + 1) along a, at t = t_first + j * t_step.
+            sign = np.sign(direction[a])
+            entered = first[a] + sign
+            t_first = (entered + (1.0 if sign < 0 else 0.0) - start[a]) / direction[a]
+            t_step = 1.0 / abs(direction[a])
+            offset_x = np.float32(start[0] + t_first * direction[0])
+            offset_y = np.float32(start[1] + t_first * direction[1])
+            offset_z = np.float32(start[2] + t_first * direction[2])
+            slope_x = np.float32(t_step * direction[0])
+            slope_y = np.float32(t_step * direction[1])
+            slope_z = np.float32(t_step * direction[2])
+            # The crossed axis's index is exactly entered + sign * j (small ints are exact in float32).
+            if a == 0:
+                offset_x, slope_x = np.float32(entered), np.float32(sign)
+            elif a == 1:
+                offset_y, slope_y = np.float32(entered), np.float32(sign)
+            else:
+                offset_z, slope_z = np.float32(entered), np.float32(sign)
+            for j in range(crossings):
+                step = np.float32(j)
+                x = int(slope_x * step + offset_x)
+                y = int(slope_y * step + offset_y)
+                z = int(slope_z * step + offset_z)
+                carved[(x * ny + y) * nz + z] = value
