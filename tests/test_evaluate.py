@@ -275,7 +275,8 @@ def test_every_ablation_config_loads_and_changes_its_factors_only():
                "noncoop-then-team": continued, "noncoop-longer": ["env.num_agents=1"] + continued,
                "noncoop-then-team-own-reward": own_reward + continued,
                "noncoop-then-team-no-contact-penalties": continued + ["env.reward.p_col=0", "env.reward.p_crowd=0"],
-               "noncoop-then-team-marginal-credit": continued + ["env.reward.credit=marginal"]}
+               "noncoop-then-team-marginal-credit": continued + ["env.reward.credit=marginal"],
+               "marginal-credit": ["env.reward.credit=marginal"]}
     files = sorted(path for path in (CONFIGS / "ablations").glob("*.yaml") if path != base)
     assert {path.stem for path in files} == set(changed)
     for path in files:
