@@ -52,10 +52,10 @@ class SplatFitConfig:
     # depth supervision keeps the Gaussians on the surfaces, which is what held-out views
     # need (0.2 -> 1.0: +0.3 dB on held-out views)
     depth_weight: float = option(1.0, "weight of the expected depth's L1 (m) on valid GT pixels", low=0.0)
-    # The budget follows the surface the episode saw: 315 per m^2 gives the shared living room (127 m^2
-    # seen by a frontier episode, N = 2, T = 100) the 40k its defaults were tuned with; a larger scene gets
-    # proportionally more.
-    gaussians_per_m2: float = option(315.0, "Gaussian budget per m^2 of observed surface (the initial "
+    # The budget follows the surface the episode saw; a larger scene gets proportionally more. 400 per m^2
+    # (51k for the living room's 127 m^2 seen by a frontier episode, N = 2, T = 100) over the 315 the
+    # defaults were tuned at: held out +0.42 dB there, +0.10 bathroom, +0.27 2 rooms, -0.28 1 room.
+    gaussians_per_m2: float = option(400.0, "Gaussian budget per m^2 of observed surface (the initial "
                                             "cloud's area, counted in 10 cm cells)", low=1e-3)
     max_gaussians: int = option(200_000, "hard cap on the Gaussian count: bounds memory and time", low=1)
     init_voxel: float = option(0.1, "voxel (m) the initial cloud is downsampled to (0: none)", low=0.0)
