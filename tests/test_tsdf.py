@@ -171,6 +171,28 @@ def test_depth_only_render_is_the_same_depth(gt):
     np.testing.assert_array_equal(depth, tsdf.render(CAMERA, extrinsic)[0])
 
 
+@pytest.mark.parametrize("camera", [CAMERA, PinholeCamera(96, 72, 75.0, 8.0), PinholeCamera(20, 20, 90.0, 8.0)])
+def test_the_compiled_depth_cast_is_open3ds_to_the_bit(gt, camera):
+    """colmar.mapping.raycast against VoxelBlockGrid.ray_cast: maps of 1-4 frames grown past their first hash map
+    (a rehash moves blocks), the env's frame blocks and the frustum's, 12 poses; every pixel equal."""
+    rng = np.random.default_rng(5)
+    tsdf = TSDFMap(TSDFConfig(initial_block_count=64))
+    poses = [Pose(*rng.uniform((-2.5, -2.0, 0.6, -np.pi, -0.4), (2.5, 2.0, 2.0, np.pi, 0.3))) for _ in range(12)]
+    compared = 0
+    for index, pose in enumerate(poses):
+        depth, color, extrinsic = gt.view(pose, camera)
+        shifted = np.array(extrinsic)
+        shifted[:3, 3] -= shifted[:3, :3] @ np.full(3, 0.5 * VOXEL)
+        frame_blocks = tsdf.frustum_blocks(depth, camera, extrinsic)
+        for blocks in (frame_blocks, tsdf.visible_blocks(camera, extrinsic)):
+            reference, _ = tsdf._render_open3d(camera, shifted, blocks, with_color=False)
+            np.testing.assert_array_equal(tsdf._render_depth_compiled(camera, shifted, blocks), reference)
+            compared += np.count_nonzero(reference)
+        if index % 3 != 2:  # some poses only look
+            tsdf.integrate(depth, color, camera, extrinsic)
+    assert tsdf.num_blocks > 64 and compared > 0.5 * len(poses) * camera.width * camera.height
+
+
 def test_uint8_and_float_colour_fuse_alike(gt):
     depth, color, extrinsic = gt.view(POSE_A)
     as_uint8, as_float = TSDFMap(), TSDFMap()

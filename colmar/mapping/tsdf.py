@@ -27,9 +27,10 @@ rendered back from its own pose, over 40 random poses; each pinned by tests/test
   fragments than any earlier one is cast twice.
 - `ray_cast` builds its range map from `block_coords`; `render` passes the active blocks
   in the view frustum (DESIGN.md measured casting all blocks >100x slower; with ~1-3k
-  blocks on one or two cores here both cost the same). Every call also copies the whole
-  hash map, ~0.3 us per allocated block whatever the frustum: 1 ms at 4k blocks, 7 ms
-  at 16k.
+  blocks on one or two cores here both cost the same). Every CPU call also copies the
+  whole hash map, ~0.3 us per allocated block whatever the frustum: 1 ms at 4k blocks,
+  7 ms at 16k. Depth-only renders (the env's d_before and d_after) therefore run
+  `colmar.mapping.raycast`, the same cast compiled on the grid's buffers.
 - `extract_point_cloud` / `extract_triangle_mesh` raise on an empty hash map (with blocks
   but no weight above the threshold they return nothing, without error).
 """
@@ -44,6 +45,7 @@ import open3d as o3d
 import trimesh
 
 from colmar.geometry import PinholeCamera
+from colmar.mapping import raycast
 
 CPU = o3d.core.Device("CPU:0")
 # The warm-up cast below overflows Open3D's fragment buffer on purpose, which it reports
@@ -170,6 +172,7 @@ class TSDFMap:
             block_count=cfg.initial_block_count,
             device=self.device,
         )
+        self._lookup_version = None  # (size, capacity) of the hash map the compiled cast's block lookup was built at
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -310,7 +313,8 @@ class TSDFMap:
         """Ray-cast the map: z-depth (H, W) float32 metres (0 = no surface) and colour (H, W, 3) float32 in [0, 1].
 
         `block_coords` bounds the cast (e.g. a depth frame's `frustum_blocks`); by default
-        the active blocks in the view frustum. Without colour (None) the cast is ~30 % faster.
+        the active blocks in the view frustum. Without colour (None) the cast on the CPU is
+        compiled (`colmar.mapping.raycast`: Open3D's depth to the bit, 2-3x faster).
         """
         if block_coords is None:
             block_coords = self.visible_blocks(camera, extrinsic)
@@ -319,6 +323,20 @@ class TSDFMap:
         # half voxel makes it read the nearest voxel instead.
         extrinsic = np.array(extrinsic, dtype=np.float64)
         extrinsic[:3, 3] -= extrinsic[:3, :3] @ np.full(3, 0.5 * self.config.voxel_size)
+        if with_color or self.device != CPU:
+            depth, color = self._render_open3d(camera, extrinsic, block_coords, with_color)
+        else:
+            depth, color = self._render_depth_compiled(camera, extrinsic, block_coords), None
+        valid = np.isfinite(depth) & (depth > 0.0)
+        depth = np.where(valid, depth, np.float32(0.0)).astype(np.float32, copy=False)
+        if color is None:
+            return depth, None
+        color = np.where(valid[..., None], np.clip(color, 0.0, 1.0), np.float32(0.0))
+        return depth, color.astype(np.float32, copy=False)
+
+    def _render_open3d(self, camera: PinholeCamera, extrinsic: np.ndarray, block_coords: o3d.core.Tensor,
+                       with_color: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Open3D's ray_cast from the (already shifted) `extrinsic`: raw depth (H, W) and colour (H, W, 3) or None."""
         extrinsic_t = o3d.core.Tensor(extrinsic)
         attributes = ["depth", "color"] if with_color else ["depth"]
         fragments = block_coords.shape[0] * self._camera(camera).fragments_per_block
@@ -327,13 +345,31 @@ class TSDFMap:
                 self._ray_cast(block_coords, camera, extrinsic_t, attributes)  # may overflow once, growing the buffer
             self._fragment_capacity = fragments
         result = self._ray_cast(block_coords, camera, extrinsic_t, attributes)
-        depth = result["depth"].cpu().numpy()[..., 0]
-        valid = np.isfinite(depth) & (depth > 0.0)
-        depth = np.where(valid, depth, np.float32(0.0)).astype(np.float32, copy=False)
-        if not with_color:
-            return depth, None
-        color = np.where(valid[..., None], np.clip(result["color"].cpu().numpy(), 0.0, 1.0), np.float32(0.0))
-        return depth, color.astype(np.float32, copy=False)
+        return result["depth"].cpu().numpy()[..., 0], result["color"].cpu().numpy() if with_color else None
+
+    def _render_depth_compiled(self, camera: PinholeCamera, extrinsic: np.ndarray,
+                               block_coords: o3d.core.Tensor) -> np.ndarray:
+        """`_render_open3d`'s raw depth, without colour, by `colmar.mapping.raycast` on the grid's buffers."""
+        hashmap = self._grid.hashmap()
+        version = (int(hashmap.size()), int(hashmap.capacity()))  # blocks are only ever added, or moved by a rehash
+        if self._lookup_version != version:
+            self._lookup = raycast.block_lookup(hashmap.key_tensor().numpy(), hashmap.active_buf_indices().numpy())
+            self._lookup_version = version
+        tensors = self._camera(camera)
+        intrinsic = tensors.render_intrinsic.numpy()
+        cfg = self.config
+        ranges = raycast.estimate_range(block_coords.numpy(), intrinsic, extrinsic, camera.height, camera.width,
+                                        tensors.range_map_down_factor, cfg.block_resolution, cfg.voxel_size,
+                                        RENDER_DEPTH_MIN, self._depth_max(camera))
+        rotation = extrinsic[:3, :3]
+        camera_to_world = np.eye(4)
+        camera_to_world[:3, :3] = rotation.T
+        camera_to_world[:3, 3] = -rotation.T @ extrinsic[:3, 3]
+        lo, lookup = self._lookup
+        return raycast.ray_cast_depth(lo, lookup, self._grid.attribute("tsdf").numpy()[..., 0],
+                                      self._grid.attribute("weight").numpy()[..., 0], ranges, intrinsic,
+                                      camera_to_world, camera.height, camera.width, tensors.range_map_down_factor,
+                                      cfg.block_resolution, cfg.voxel_size, cfg.weight_threshold, cfg.trunc_voxels)
 
     # ------------------------------------------------------------------ extraction
     def extract_point_cloud(self) -> tuple[np.ndarray, np.ndarray]:
