@@ -56,7 +56,7 @@ tables:
     seeds: 3
   - name: cooperation-400
     title: "Cooperative vs non-cooperative at 400 updates (pure PPO)"
-    note: "The full model at 400 updates is the hint-free twin (docs/runs/colmar-nohint/, configs/colmar.yaml with policy.hint=none, trained at N = 2); noncoop-400 is the ablations' noncoop.yaml continued from its 60-update checkpoint to the same 400 updates (trained at N = 1), run by each agent of the team on its own. no-team-bonus-400 is the ablations' no-team-bonus.yaml continued from its 60-update checkpoint to 400 updates (trained at N = 2, each agent's reward its own unique coverage and penalties: the credit-assignment test). own-reward-400 is configs/ablations/own-reward.yaml trained from scratch for 400 updates at N = 2 on the reward noncoop-400 trains on alone (its own plain coverage gain, no overlap division, no team bonus): what is left between it and noncoop-400 is the teammate's presence in training. own-reward-no-teammates-400 is the same with the teammates' positions zeroed in the observation (configs/ablations/own-reward-no-teammates.yaml): whether the teammate channel is what a policy trained beside a teammate gets wrong. own-reward-masked-400 is own-reward with the action mask on in training too (configs/ablations/own-reward-masked.yaml: no move into the scene or within 2r of a teammate is ever taken, so the collision penalty never fires): whether learning to keep away from a teammate is what costs coverage. noncoop-then-team is noncoop-400 trained on for 200 more updates beside a teammate (configs/ablations/noncoop-then-team.yaml: N = 2, the full reward): whether training at N = 2 undoes what N = 1 learned; noncoop-longer is its budget-matched twin, the same 200 more updates alone (configs/ablations/noncoop-longer.yaml); noncoop-then-team-own-reward is noncoop-then-team on the reward noncoop trained on (configs/ablations/noncoop-then-team-own-reward.yaml); noncoop-then-team-no-contact-penalties is noncoop-then-team without the collision and crowding penalties (configs/ablations/noncoop-then-team-no-contact-penalties.yaml); noncoop-then-team-marginal-credit is noncoop-then-team with reward.credit marginal (configs/ablations/noncoop-then-team-marginal-credit.yaml: an agent is paid only for what its own frame adds). All sample with the action mask, as the twin was first evaluated."
+    note: "The full model at 400 updates is the hint-free twin (docs/runs/colmar-nohint/, configs/colmar.yaml with policy.hint=none, trained at N = 2); noncoop-400 is the ablations' noncoop.yaml continued from its 60-update checkpoint to the same 400 updates (trained at N = 1), run by each agent of the team on its own. no-team-bonus-400 is the ablations' no-team-bonus.yaml continued from its 60-update checkpoint to 400 updates (trained at N = 2, each agent's reward its own unique coverage and penalties: the credit-assignment test). own-reward-400 is configs/ablations/own-reward.yaml trained from scratch for 400 updates at N = 2 on the reward noncoop-400 trains on alone (its own plain coverage gain, no overlap division, no team bonus): what is left between it and noncoop-400 is the teammate's presence in training. own-reward-no-teammates-400 is the same with the teammates' positions zeroed in the observation (configs/ablations/own-reward-no-teammates.yaml): whether the teammate channel is what a policy trained beside a teammate gets wrong. own-reward-masked-400 is own-reward with the action mask on in training too (configs/ablations/own-reward-masked.yaml: no move into the scene or within 2r of a teammate is ever taken, so the collision penalty never fires): whether learning to keep away from a teammate is what costs coverage. noncoop-then-team is noncoop-400 trained on for 200 more updates beside a teammate (configs/ablations/noncoop-then-team.yaml: N = 2, the full reward): whether training at N = 2 undoes what N = 1 learned; noncoop-longer is its budget-matched twin, the same 200 more updates alone (configs/ablations/noncoop-longer.yaml); noncoop-then-team-own-reward is noncoop-then-team on the reward noncoop trained on (configs/ablations/noncoop-then-team-own-reward.yaml); noncoop-then-team-no-contact-penalties is noncoop-then-team without the collision and crowding penalties (configs/ablations/noncoop-then-team-no-contact-penalties.yaml); noncoop-then-team-marginal-credit is noncoop-then-team with reward.credit marginal (configs/ablations/noncoop-then-team-marginal-credit.yaml: an agent is paid only for what its own frame adds). marginal-credit-400 is the full model trained from scratch for 400 updates with reward.credit marginal (configs/ablations/marginal-credit.yaml with --iterations 400): the full-400 twin with each agent paid only for what its own frame adds. All sample with the action mask, as the twin was first evaluated."
     methods: ["ckpt:docs/runs/colmar-nohint/policy.pt@full-400", "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400",
               "ckpt:docs/runs/ablations/no-team-bonus-400/policy.pt@no-team-bonus-400",
               "ckpt:docs/runs/ablations/own-reward-400/policy.pt@own-reward-400",
@@ -66,7 +66,8 @@ tables:
               "ckpt:docs/runs/ablations/noncoop-longer/policy.pt@noncoop-longer",
               "ckpt:docs/runs/ablations/noncoop-then-team-own-reward/policy.pt@noncoop-then-team-own-reward",
               "ckpt:docs/runs/ablations/noncoop-then-team-no-contact-penalties/policy.pt@noncoop-then-team-no-contact-penalties",
-              "ckpt:docs/runs/ablations/noncoop-then-team-marginal-credit/policy.pt@noncoop-then-team-marginal-credit"]
+              "ckpt:docs/runs/ablations/noncoop-then-team-marginal-credit/policy.pt@noncoop-then-team-marginal-credit",
+              "ckpt:docs/runs/ablations/marginal-credit-400/policy.pt@marginal-credit-400"]
     scenes: procedural-eval:8
     agents: [2, 4]
     budgets: [100]
@@ -298,6 +299,22 @@ claims:
     better: "ckpt:docs/runs/ablations/noncoop-then-team-marginal-credit/policy.pt@noncoop-then-team-marginal-credit"
     worse: "ckpt:docs/runs/ablations/noncoop-longer/policy.pt@noncoop-longer"
     agents: 4
+  - table: cooperation-400
+    claim: "cooperative training with marginal credit beats a single-agent policy shared at test, pure PPO at 400 updates (N = 2)"
+    paper: "80.9 vs 73.8 % coverage (ours with each agent paid for its own frame only)"
+    better: "ckpt:docs/runs/ablations/marginal-credit-400/policy.pt@marginal-credit-400"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+  - table: cooperation-400
+    claim: "cooperative training with marginal credit beats a single-agent policy shared at test, pure PPO at 400 updates (N = 4)"
+    paper: "80.9 vs 73.8 % coverage (their N; ours with each agent paid for its own frame only)"
+    better: "ckpt:docs/runs/ablations/marginal-credit-400/policy.pt@marginal-credit-400"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+    agents: 4
+  - table: cooperation-400
+    claim: "marginal credit beats shared credit for cooperative training from scratch, 400 updates (N = 2)"
+    paper: "(not in the paper: whether paying each agent for what its teammate fused is what makes cooperation lose)"
+    better: "ckpt:docs/runs/ablations/marginal-credit-400/policy.pt@marginal-credit-400"
+    worse: "ckpt:docs/runs/colmar-nohint/policy.pt@full-400"
   - table: cooperation-400
     claim: "marginal credit beats shared credit when training on beside a teammate: noncoop-then-team-marginal-credit beats noncoop-then-team (N = 2)"
     paper: "(not in the paper: DESIGN.md's shared credit against each agent paid for its own frame)"
