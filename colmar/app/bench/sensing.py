@@ -1,4 +1,4 @@
-"""`colmar bench sensing`: per-frame cost of the four per-view operations of one agent-step.
+"""`colmar bench sensing`: per-frame cost of the per-view operations of one agent-step.
 
 Frames come from seeded poses spread over the scene's flight volume, so each
 integration also grows the map the way an episode does.
@@ -30,7 +30,10 @@ def run_sensing_benchmark(args) -> int:
     poses[:, 4] = rng.uniform(-0.3, 0.3, size=len(poses))
     extrinsics = extrinsic_matrices(poses)
 
-    timings = {"render_ms": [], "integrate_ms": [], "raycast_ms": [], "occupancy_ms": []}
+    # raycast_ms: depth and colour (Open3D's cast); depth_cast_ms: depth only, as the env's d_before and d_after
+    # (the compiled cast), beside depth_cast_open3d_ms, Open3D's cast of the same.
+    timings = {"render_ms": [], "integrate_ms": [], "raycast_ms": [], "depth_cast_ms": [], "depth_cast_open3d_ms": [],
+               "occupancy_ms": []}
     for extrinsic in extrinsics:
         start = time.perf_counter()
         depth, rgb = scene.renderer.render(camera, extrinsic[None])
@@ -39,9 +42,14 @@ def run_sensing_benchmark(args) -> int:
         integrated = time.perf_counter()
         tsdf.render(camera, extrinsic, blocks)
         cast = time.perf_counter()
+        tsdf.render(camera, extrinsic, blocks, with_color=False)
+        depth_cast = time.perf_counter()
+        tsdf._render_open3d(camera, extrinsic, blocks, with_color=False)
+        depth_cast_open3d = time.perf_counter()
         occupancy.integrate(depth[0], camera, extrinsic)
         carved = time.perf_counter()
-        for key, seconds in zip(timings, (rendered - start, integrated - rendered, cast - integrated, carved - cast)):
+        for key, seconds in zip(timings, (rendered - start, integrated - rendered, cast - integrated, depth_cast - cast,
+                                          depth_cast_open3d - depth_cast, carved - depth_cast_open3d)):
             timings[key].append(1000.0 * seconds)
     warmup = min(5, len(extrinsics) // 4)  # the first casts of a fresh grid pay one-off allocation
     figures = {key: round(float(np.median(values[warmup:])), 3) for key, values in timings.items()}
@@ -49,7 +57,7 @@ def run_sensing_benchmark(args) -> int:
     reference_ms = 1000.0 * reference_agent_steps(
         scene.mesh.vertices, scene.mesh.faces, poses, camera.width, camera.height, camera.hfov_deg,
         camera.max_range, config.voxel_size, config.block_resolution, config.trunc_voxels)
-    ours_ms = figures["render_ms"] + figures["integrate_ms"] + 2 * figures["raycast_ms"]
+    ours_ms = figures["render_ms"] + figures["integrate_ms"] + 2 * figures["depth_cast_ms"]
     payload = {**figures, "integrate_plus_raycast_ms": round(figures["integrate_ms"] + figures["raycast_ms"], 3),
                "reference_agent_step_ms": round(reference_ms, 3), "agent_step_ms": round(ours_ms, 3),
                "ratio_to_reference": round(ours_ms / reference_ms, 3),
@@ -57,8 +65,9 @@ def run_sensing_benchmark(args) -> int:
                "frames": len(extrinsics), "threads": args.threads, "scene": scene.name,
                "tsdf_blocks": tsdf.num_blocks, **machine_description()}
     rows = [(name, f"{payload[name]:8.3f} ms") for name in
-            ("render_ms", "integrate_ms", "raycast_ms", "integrate_plus_raycast_ms", "occupancy_ms")]
-    rows.append(("render+integrate+2 casts", f"{ours_ms:8.3f} ms vs {reference_ms:.3f} ms plain Open3D "
+            ("render_ms", "integrate_ms", "raycast_ms", "depth_cast_ms", "depth_cast_open3d_ms",
+             "integrate_plus_raycast_ms", "occupancy_ms")]
+    rows.append(("render+integrate+2 depth casts", f"{ours_ms:8.3f} ms vs {reference_ms:.3f} ms plain Open3D "
                                              f"(ratio {payload['ratio_to_reference']:.2f})"))
     rows.append(("setting", f"{args.resolution}x{args.resolution} depth, {config.voxel_size} m voxels, "
                             f"{scene.grid.cell_size} m cells, {args.threads} thread(s), median of {len(extrinsics) - warmup} frames"))
