@@ -137,6 +137,7 @@ def test_the_reference_variants_are_gsplats_own_defaults_scaled_to_the_steps():
                                            for o in overrides}
 
 
+@pytest.mark.slow  # 1 min of fits; the variants' settings are checked above without fitting
 def test_bench_splat_reference_fits_each_variant_on_the_same_views(tmp_path, capsys):
     """Issue 22's check against gsplat's reference settings, CI-sized: a small frontier episode, our defaults and
     two of gsplat's settings, 60 fit steps each, two fits at a time."""

@@ -77,6 +77,7 @@ def test_async_mode_learns_too(tmp_path):
         ray.shutdown()
 
 
+@pytest.mark.slow  # 3 min; the teacher's loss and its resume are in test_ppo / test_train, pure PPO learns below
 @pytest.mark.timeout(1500)
 def test_teacher_assisted_run_beats_the_untrained_policy(tmp_path):
     # The greedy teacher (map information gain) on the same 40 updates; its weight stays 1 throughout.
