@@ -253,6 +253,30 @@ def test_checkpoints_keep_only_the_last_k(tmp_path):
     assert not list((tmp_path / "checkpoints").glob("*.tmp"))
 
 
+def test_ctrl_c_while_a_checkpoint_is_written_is_an_interrupt_and_leaves_no_file(tmp_path, monkeypatch):
+    """Seen in CI: SIGINT inside torch.save surfaced as the zip writer's RuntimeError, so the run exited 1, not 130."""
+    ckpt.save_checkpoint(tmp_path, {"iteration": 1}, keep=3)
+
+    def interrupted_save(obj, handle):
+        try:
+            raise KeyboardInterrupt
+        finally:
+            raise RuntimeError("[enforce fail at inline_container.cc:671] . unexpected pos 44864 vs 44816")
+
+    monkeypatch.setattr(ckpt.torch, "save", interrupted_save)
+    with pytest.raises(KeyboardInterrupt):
+        ckpt.save_checkpoint(tmp_path, {"iteration": 2}, keep=3)
+    assert [p.name for p in ckpt.list_checkpoints(tmp_path)] == ["ckpt_000001.pt"]
+    assert not list((tmp_path / "checkpoints").glob("*.tmp"))
+
+    def failing_save(obj, handle):
+        raise RuntimeError("a real serialization error")
+
+    monkeypatch.setattr(ckpt.torch, "save", failing_save)
+    with pytest.raises(RuntimeError, match="a real serialization error"):
+        ckpt.save_checkpoint(tmp_path, {"iteration": 3}, keep=3)
+
+
 def test_refuses_to_overwrite_an_existing_run(tmp_path):
     run_dir = tmp_path / "run"
     Trainer(ci_config("train.iterations=1"), run_dir).run(show_progress=False)

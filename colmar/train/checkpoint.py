@@ -65,6 +65,11 @@ def save_checkpoint(run_dir: str | Path, payload: dict, keep: int) -> Path:
         os.replace(tmp, path)  # readers see the old file or the whole new one, never half
     except OSError as error:  # a full disk (ENOSPC), an I/O error (EIO), ...
         raise _write_error(run_dir, path, error) from None
+    except RuntimeError as error:
+        # Ctrl-C inside torch.save comes out as its zip writer failing to close ("unexpected pos"): an interrupt
+        if isinstance(error.__context__, KeyboardInterrupt):
+            raise KeyboardInterrupt from None
+        raise
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
