@@ -44,7 +44,7 @@ import numpy as np
 import open3d as o3d
 import trimesh
 
-from colmar.geometry import PinholeCamera
+from colmar.geometry import PinholeCamera, camera_center
 from colmar.mapping import raycast
 
 CPU = o3d.core.Device("CPU:0")
@@ -172,7 +172,7 @@ class TSDFMap:
             block_count=cfg.initial_block_count,
             device=self.device,
         )
-        self._lookup_version = None  # (size, capacity) of the hash map the compiled cast's block lookup was built at
+        self._block_lookup = None  # the compiled cast's (hash map (size, capacity), lo, lookup), built on first use
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -352,20 +352,19 @@ class TSDFMap:
         """`_render_open3d`'s raw depth, without colour, by `colmar.mapping.raycast` on the grid's buffers."""
         hashmap = self._grid.hashmap()
         version = (int(hashmap.size()), int(hashmap.capacity()))  # blocks are only ever added, or moved by a rehash
-        if self._lookup_version != version:
-            self._lookup = raycast.block_lookup(hashmap.key_tensor().numpy(), hashmap.active_buf_indices().numpy())
-            self._lookup_version = version
+        if self._block_lookup is None or self._block_lookup[0] != version:
+            self._block_lookup = (version, *raycast.block_lookup(hashmap.key_tensor().numpy(),
+                                                                 hashmap.active_buf_indices().numpy()))
         tensors = self._camera(camera)
         intrinsic = tensors.render_intrinsic.numpy()
         cfg = self.config
         ranges = raycast.estimate_range(block_coords.numpy(), intrinsic, extrinsic, camera.height, camera.width,
                                         tensors.range_map_down_factor, cfg.block_resolution, cfg.voxel_size,
                                         RENDER_DEPTH_MIN, self._depth_max(camera))
-        rotation = extrinsic[:3, :3]
         camera_to_world = np.eye(4)
-        camera_to_world[:3, :3] = rotation.T
-        camera_to_world[:3, 3] = -rotation.T @ extrinsic[:3, 3]
-        lo, lookup = self._lookup
+        camera_to_world[:3, :3] = extrinsic[:3, :3].T
+        camera_to_world[:3, 3] = camera_center(extrinsic)
+        _, lo, lookup = self._block_lookup
         return raycast.ray_cast_depth(lo, lookup, self._grid.attribute("tsdf").numpy()[..., 0],
                                       self._grid.attribute("weight").numpy()[..., 0], ranges, intrinsic,
                                       camera_to_world, camera.height, camera.width, tensors.range_map_down_factor,
