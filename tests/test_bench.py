@@ -46,11 +46,12 @@ def test_bench_env_measures_the_env_under_overrides(capsys):
     assert "reward.gain_stride: 3 is not one of" in capsys.readouterr().err
 
 
-def test_bench_sensing_times_the_compiled_depth_cast_beside_open3ds(capsys):
+def test_bench_sensing_times_the_compiled_kernels_beside_open3ds(capsys):
     assert main(["bench", "sensing", "--scene", "procedural:3:rooms=1", "--resolution", "32", "--frames", "8",
                  "--threads", "1", "--json"]) == 0
     payload = last_json(capsys.readouterr().out)
-    for key in ("render_ms", "integrate_ms", "raycast_ms", "depth_cast_ms", "depth_cast_open3d_ms", "occupancy_ms"):
+    for key in ("render_ms", "integrate_ms", "integrate_open3d_ms", "raycast_ms", "depth_cast_ms", "depth_cast_open3d_ms",
+                "occupancy_ms"):
         assert payload[key] > 0, key
     assert payload["agent_step_ms"] == pytest.approx(
         payload["render_ms"] + payload["integrate_ms"] + 2 * payload["depth_cast_ms"], abs=2e-3)

@@ -193,6 +193,45 @@ def test_the_compiled_depth_cast_is_open3ds_to_the_bit(gt, camera):
     assert tsdf.num_blocks > 64 and compared > 0.5 * len(poses) * camera.width * camera.height
 
 
+def _voxels_by_block(tsdf: TSDFMap) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The active blocks' keys, sorted, and each attribute's voxels in that order."""
+    hashmap = tsdf.grid.hashmap()
+    active = hashmap.active_buf_indices().numpy()
+    keys = hashmap.key_tensor().numpy()[active]
+    order = np.lexsort(keys.T[::-1])
+    return keys[order], {name: tsdf.grid.attribute(name).numpy()[active[order]] for name in ("tsdf", "weight", "color")}
+
+
+@pytest.mark.parametrize("camera", [CAMERA, PinholeCamera(96, 72, 75.0, 8.0), PinholeCamera(20, 20, 90.0, 2.5)])
+def test_the_compiled_integrate_is_open3ds_to_the_bit(gt, camera):
+    """colmar.mapping.integration against VoxelBlockGrid.integrate: 10 frames (uint8 and float colour, one with
+    invalid pixels, pixels at and beyond depth_max, one from inside the wall's truncation band) fused into maps grown past their first
+    hash map; every block's tsdf, weight and colour equal, after every frame."""
+    rng = np.random.default_rng(11)
+    poses = [Pose(*rng.uniform((-2.5, -2.0, 0.6, -np.pi, -0.4), (2.5, 2.0, 2.0, np.pi, 0.3))) for _ in range(9)]
+    poses.append(Pose(2.95, 0.0, 1.2, 0.0, 0.0))  # 5 cm from the +x wall, facing it
+    config = TSDFConfig(initial_block_count=64)
+    compiled, reference = TSDFMap(config), TSDFMap(config, compiled=False)
+    fused_voxels = 0
+    for index, pose in enumerate(poses):
+        depth, color, extrinsic = gt.view(pose, camera)
+        if index == 3:
+            depth[: camera.height // 3] = 0.0
+            depth[-2] = 50.0  # beyond depth_max
+            depth[-1] = min(tsdf_module.TSDFConfig().depth_max, camera.max_range)  # at it: fused
+        if index % 2:
+            color = color.astype(np.float32) / 255.0
+        compiled.integrate(depth, color, camera, extrinsic)
+        reference.integrate(depth, color, camera, extrinsic)
+        keys, voxels = _voxels_by_block(compiled)
+        reference_keys, reference_voxels = _voxels_by_block(reference)
+        np.testing.assert_array_equal(keys, reference_keys)
+        for name in voxels:
+            np.testing.assert_array_equal(voxels[name], reference_voxels[name], err_msg=f"{name} after frame {index}")
+        fused_voxels = np.count_nonzero(voxels["weight"])
+    assert compiled.num_blocks > 64 and fused_voxels > 1000
+
+
 def test_uint8_and_float_colour_fuse_alike(gt):
     depth, color, extrinsic = gt.view(POSE_A)
     as_uint8, as_float = TSDFMap(), TSDFMap()

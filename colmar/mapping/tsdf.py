@@ -31,6 +31,8 @@ rendered back from its own pose, over 40 random poses; each pinned by tests/test
   whole hash map, ~0.3 us per allocated block whatever the frustum: 1 ms at 4k blocks,
   7 ms at 16k. Depth-only renders (the env's d_before and d_after) therefore run
   `colmar.mapping.raycast`, the same cast compiled on the grid's buffers.
+- `integrate` spends ~30 ns per voxel of its blocks (5.4 ms for a 64x64 frame's ~350 blocks);
+  `colmar.mapping.integration`, its voxel loop compiled on the same buffers, ~12 ns.
 - `extract_point_cloud` / `extract_triangle_mesh` raise on an empty hash map (with blocks
   but no weight above the threshold they return nothing, without error).
 """
@@ -45,7 +47,7 @@ import open3d as o3d
 import trimesh
 
 from colmar.geometry import PinholeCamera, camera_center
-from colmar.mapping import raycast
+from colmar.mapping import integration, raycast
 
 CPU = o3d.core.Device("CPU:0")
 # The warm-up cast below overflows Open3D's fragment buffer on purpose, which it reports
@@ -151,11 +153,17 @@ def _empty_block_coords(device: o3d.core.Device) -> o3d.core.Tensor:
 
 
 class TSDFMap:
-    """One team's fused TSDF. Call `reset()` between episodes for a fresh, warmed grid."""
+    """One team's fused TSDF. Call `reset()` between episodes for a fresh, warmed grid.
 
-    def __init__(self, config: TSDFConfig | None = None, device: o3d.core.Device = CPU):
+    `compiled` (on the CPU): integrate and depth-only renders run `colmar.mapping.integration` and
+    `colmar.mapping.raycast` on the grid's buffers, Open3D's arithmetic to the bit; False keeps Open3D's own
+    calls (the reference of the tests and benchmarks).
+    """
+
+    def __init__(self, config: TSDFConfig | None = None, device: o3d.core.Device = CPU, compiled: bool = True):
         self.config = config or TSDFConfig()
         self.device = device
+        self.compiled = compiled and device == CPU
         self._cameras: dict[PinholeCamera, _CameraTensors] = {}
         self.reset()
 
@@ -268,12 +276,33 @@ class TSDFMap:
             return
         rgb = rgb.astype(np.float32) / np.float32(255.0) if rgb.dtype == np.uint8 else rgb.astype(np.float32)
         rgb = np.pad(rgb, ((PAD, PAD), (PAD, PAD), (0, 0)), mode="edge")
+        if self.compiled:
+            self._integrate_compiled(frame, rgb, camera)
+        else:
+            self._integrate_open3d(frame, rgb, camera)
+
+    def _integrate_open3d(self, frame: Frame, padded_rgb: np.ndarray, camera: PinholeCamera) -> None:
+        """Open3D's integrate of a prepared frame and its padded (H, W, 3) float32 colour."""
         self._grid.integrate(
             frame.blocks, o3d.t.geometry.Image(o3d.core.Tensor(frame.padded_depth, device=self.device)),
-            o3d.t.geometry.Image(o3d.core.Tensor(rgb, device=self.device)), self._camera(camera).fuse_intrinsic,
-            frame.extrinsic, depth_scale=1.0, depth_max=self._depth_max(camera),
-            trunc_voxel_multiplier=self.config.trunc_voxels,
+            o3d.t.geometry.Image(o3d.core.Tensor(padded_rgb, device=self.device)),
+            self._camera(camera).fuse_intrinsic, frame.extrinsic, depth_scale=1.0,
+            depth_max=self._depth_max(camera), trunc_voxel_multiplier=self.config.trunc_voxels,
         )
+
+    def _integrate_compiled(self, frame: Frame, padded_rgb: np.ndarray, camera: PinholeCamera) -> None:
+        """`_integrate_open3d` with the voxel loop by `colmar.mapping.integration`: Open3D's hash map activates
+        and finds the blocks (as its integrate does), the kernel updates their voxels in place."""
+        hashmap = self._grid.hashmap()
+        hashmap.activate(frame.blocks)
+        buffers, _ = hashmap.find(frame.blocks)
+        # After the activation: a rehash moves the buffers.
+        attribute = self._grid.attribute
+        integration.integrate(attribute("tsdf").numpy()[..., 0], attribute("weight").numpy()[..., 0],
+                              attribute("color").numpy(), hashmap.key_tensor().numpy(), buffers.numpy(),
+                              frame.padded_depth, padded_rgb, self._camera(camera).fuse_intrinsic.numpy(),
+                              frame.extrinsic.numpy(), self.config.voxel_size, self.config.trunc_voxels,
+                              self._depth_max(camera))
 
     # ------------------------------------------------------------------ rendering
     def active_block_coords(self) -> np.ndarray:
@@ -313,8 +342,8 @@ class TSDFMap:
         """Ray-cast the map: z-depth (H, W) float32 metres (0 = no surface) and colour (H, W, 3) float32 in [0, 1].
 
         `block_coords` bounds the cast (e.g. a depth frame's `frustum_blocks`); by default
-        the active blocks in the view frustum. Without colour (None) the cast on the CPU is
-        compiled (`colmar.mapping.raycast`: Open3D's depth to the bit, 2-3x faster).
+        the active blocks in the view frustum. Without colour (None) the cast is compiled
+        (`colmar.mapping.raycast`: Open3D's depth to the bit, 2-3x faster) unless `compiled` is off.
         """
         if block_coords is None:
             block_coords = self.visible_blocks(camera, extrinsic)
@@ -323,7 +352,7 @@ class TSDFMap:
         # half voxel makes it read the nearest voxel instead.
         extrinsic = np.array(extrinsic, dtype=np.float64)
         extrinsic[:3, 3] -= extrinsic[:3, :3] @ np.full(3, 0.5 * self.config.voxel_size)
-        if with_color or self.device != CPU:
+        if with_color or not self.compiled:
             depth, color = self._render_open3d(camera, extrinsic, block_coords, with_color)
         else:
             depth, color = self._render_depth_compiled(camera, extrinsic, block_coords), None

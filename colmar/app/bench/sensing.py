@@ -25,31 +25,35 @@ def run_sensing_benchmark(args) -> int:
     camera = PinholeCamera(args.resolution, args.resolution, 90.0, 8.0)
     config = TSDFConfig()
     tsdf, occupancy = TSDFMap(config), OccupancyGrid(scene.grid)
+    open3d_tsdf = TSDFMap(config, compiled=False)  # the same frames by Open3D's own calls: the same map, bit for bit
     rng = np.random.default_rng(0)
     poses = scene.sample_start_poses(args.frames, rng, min_separation=0.0)
     poses[:, 4] = rng.uniform(-0.3, 0.3, size=len(poses))
     extrinsics = extrinsic_matrices(poses)
 
-    # raycast_ms: depth and colour (Open3D's cast); depth_cast_ms: depth only, as the env's d_before and d_after
-    # (the compiled cast), beside depth_cast_open3d_ms, Open3D's cast of the same.
-    timings = {"render_ms": [], "integrate_ms": [], "raycast_ms": [], "depth_cast_ms": [], "depth_cast_open3d_ms": [],
-               "occupancy_ms": []}
+    # integrate_ms (compiled) beside integrate_open3d_ms; raycast_ms: depth and colour (Open3D's cast);
+    # depth_cast_ms: depth only, as the env's d_before and d_after (compiled), beside depth_cast_open3d_ms.
+    timings = {"render_ms": [], "integrate_ms": [], "integrate_open3d_ms": [], "raycast_ms": [], "depth_cast_ms": [],
+               "depth_cast_open3d_ms": [], "occupancy_ms": []}
     for extrinsic in extrinsics:
         start = time.perf_counter()
         depth, rgb = scene.renderer.render(camera, extrinsic[None])
         rendered = time.perf_counter()
         blocks = tsdf.integrate(depth[0], rgb[0], camera, extrinsic)
         integrated = time.perf_counter()
+        open3d_tsdf.integrate(depth[0], rgb[0], camera, extrinsic, blocks)
+        integrated_open3d = time.perf_counter()
         tsdf.render(camera, extrinsic, blocks)
         cast = time.perf_counter()
         tsdf.render(camera, extrinsic, blocks, with_color=False)
         depth_cast = time.perf_counter()
-        tsdf._render_open3d(camera, extrinsic, blocks, with_color=False)
+        open3d_tsdf.render(camera, extrinsic, blocks, with_color=False)
         depth_cast_open3d = time.perf_counter()
         occupancy.integrate(depth[0], camera, extrinsic)
         carved = time.perf_counter()
-        for key, seconds in zip(timings, (rendered - start, integrated - rendered, cast - integrated, depth_cast - cast,
-                                          depth_cast_open3d - depth_cast, carved - depth_cast_open3d)):
+        for key, seconds in zip(timings, (rendered - start, integrated - rendered, integrated_open3d - integrated,
+                                          cast - integrated_open3d, depth_cast - cast, depth_cast_open3d - depth_cast,
+                                          carved - depth_cast_open3d)):
             timings[key].append(1000.0 * seconds)
     warmup = min(5, len(extrinsics) // 4)  # the first casts of a fresh grid pay one-off allocation
     figures = {key: round(float(np.median(values[warmup:])), 3) for key, values in timings.items()}
@@ -65,7 +69,7 @@ def run_sensing_benchmark(args) -> int:
                "frames": len(extrinsics), "threads": args.threads, "scene": scene.name,
                "tsdf_blocks": tsdf.num_blocks, **machine_description()}
     rows = [(name, f"{payload[name]:8.3f} ms") for name in
-            ("render_ms", "integrate_ms", "raycast_ms", "depth_cast_ms", "depth_cast_open3d_ms",
+            ("render_ms", "integrate_ms", "integrate_open3d_ms", "raycast_ms", "depth_cast_ms", "depth_cast_open3d_ms",
              "integrate_plus_raycast_ms", "occupancy_ms")]
     rows.append(("render+integrate+2 depth casts", f"{ours_ms:8.3f} ms vs {reference_ms:.3f} ms plain Open3D "
                                              f"(ratio {payload['ratio_to_reference']:.2f})"))
