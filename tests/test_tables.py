@@ -74,6 +74,23 @@ def test_a_paired_difference_finds_what_overlapping_intervals_hide():
         paired_difference(ahead, behind[:-1])
 
 
+def test_a_claim_pools_its_training_seeds():
+    """Each training seed's pair is differenced on its own episodes and the differences pooled: +1 for seed 0
+    and +3 for seed 1 give +2 over twice the episodes (pairing a1 with b0 instead would give +13)."""
+    base = [[20, 50, 80, 35], [22, 48, 79, 37], [21, 51, 82, 33]]
+
+    def shifted(method: str, by: float) -> list[dict]:
+        return rows(method, [[value + by for value in per_scene] for per_scene in base])
+
+    scores = shifted("a0", 1) + shifted("b0", 0) + shifted("a1", 13) + shifted("b1", 10)
+    claim = Claim(table="t", claim="a beats b", better="a0", worse="b0", budget=10,
+                  better_seeds=["a1"], worse_seeds=["b1"])
+    line = claim_line(claim, scores)
+    assert "each pooled over 2 training seeds (with a1 and b1)" in line
+    assert "paired difference +2.0 [" in line and line.endswith("over 24 episodes: **holds**")
+    assert "a0 " + "{:.1f}".format(np.mean([v + 1 for p in base for v in p] + [v + 13 for p in base for v in p])) in line
+
+
 def test_the_paper_preset_names_files_that_are_kept(monkeypatch):
     shared_scene("living-room.ply")  # the transfer table's rooms: skipped where ../shared is absent
     monkeypatch.chdir(ROOT)  # its paths are relative to the repository root, where `make tables` runs
@@ -146,6 +163,13 @@ def test_tables_end_to_end_from_two_tiny_checkpoints(tmp_path, capsys):
     ({"tables": [{"name": "a", "methods": ["random"]}], "claims": [{"table": "a", "better": "greedy",
                                                                     "worse": "random"}]},
      "claims[0].better: 'greedy' is not a method of table 'a'"),
+    ({"tables": [{"name": "a", "methods": ["random", "greedy", "frontier"]}],
+      "claims": [{"table": "a", "better": "random", "worse": "greedy", "better_seeds": ["frontier"]}]},
+     "claims[0]: better_seeds lists 1 methods and worse_seeds 0; they pair up by position"),
+    ({"tables": [{"name": "a", "methods": ["random", "greedy"]}],
+      "claims": [{"table": "a", "better": "random", "worse": "greedy", "better_seeds": ["oracle"],
+                  "worse_seeds": ["greedy"]}]},
+     "claims[0].better_seeds: 'oracle' is not a method of table 'a'"),
     ({"tables": [{"name": "a", "methods": ["random"], "overrides": ["sensor.widht=32"]}]},
      "tables[0] (a): override sensor.widht=32: sensor.widht: unknown key; did you mean 'sensor.width'?"),
     ({"tables": [{"name": "a", "methods": ["random", "ckpt:missing.pt@x"]}]}, "tables[0] (a): "),

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
+from colmar.baselines import method_label
 from colmar.config import load_config, option
 from colmar.env import EnvConfig
 from colmar.errors import ColmarError, ConfigError
@@ -43,6 +44,9 @@ class Claim:
     metric: str = option("coverage", "the metric compared", choices=tuple(HIGHER_IS_BETTER))
     agents: int = option(2, "the team size N compared", low=1)
     budget: int = option(100, "the budget T compared", low=1)
+    better_seeds: list[str] = option([], "further training seeds of `better` (methods of the same table); with "
+                                         "worse_seeds, paired by position, the difference is pooled over them")
+    worse_seeds: list[str] = option([], "further training seeds of `worse`, as many as better_seeds")
 
 
 @dataclass(frozen=True)
@@ -85,24 +89,45 @@ def load_preset(path: str | Path) -> TablesPreset:
             if getattr(claim, key) not in table.methods:
                 raise ConfigError(f"{where}.{key}: {getattr(claim, key)!r} is not a method of table {table.name!r}",
                                   key=key)
+            for method in getattr(claim, f"{key}_seeds"):
+                if method not in table.methods:
+                    raise ConfigError(f"{where}.{key}_seeds: {method!r} is not a method of table {table.name!r}",
+                                      key=f"{key}_seeds")
+        if len(claim.better_seeds) != len(claim.worse_seeds):
+            raise ConfigError(f"{where}: better_seeds lists {len(claim.better_seeds)} methods and worse_seeds "
+                              f"{len(claim.worse_seeds)}; they pair up by position", key="worse_seeds")
         if claim.agents not in table.agents or claim.budget not in table.budgets:
             raise ConfigError(f"{where}: N = {claim.agents}, T = {claim.budget} is not evaluated by table "
                               f"{table.name!r} (N {table.agents}, T {table.budgets})", key="agents")
     return preset
 
 
+def _pooled_rows(rows: Sequence[dict], methods: Sequence[str], agents: int, budget: int) -> list[dict]:
+    """The N x T rows of `methods`, training seeds of one variant, as rows of the first: an episode's seed
+    becomes (training seed's position, episode seed), so the bootstrap resamples both, within each scene."""
+    return [{**row, "method": methods[0], "seed": (position, row["seed"])}
+            for position, method in enumerate(methods) for row in rows
+            if row["method"] == method and row["agents"] == agents and row["budget"] == budget]
+
+
 def claim_line(claim: Claim, rows: Sequence[dict]) -> str:
     """One line: the claim, the paper's figures, ours with 95 % intervals, the paired difference with its
-    interval, and the verdict, which the paired difference decides (the two methods ran the same episodes)."""
-    better_rows, worse_rows = ([row for row in rows if row["method"] == method and row["agents"] == claim.agents
-                                and row["budget"] == claim.budget] for method in (claim.better, claim.worse))
+    interval, and the verdict, which the paired difference decides (the two methods ran the same episodes).
+    With better_seeds and worse_seeds, each training seed's pair is differenced on its episodes and the
+    differences pooled."""
+    better_rows = _pooled_rows(rows, [claim.better, *claim.better_seeds], claim.agents, claim.budget)
+    worse_rows = _pooled_rows(rows, [claim.worse, *claim.worse_seeds], claim.agents, claim.budget)
     better, worse = interval_estimates(better_rows + worse_rows, [claim.better, claim.worse], claim.metric)
     difference = paired_difference(better_rows, worse_rows, claim.metric)
     verdict = VERDICTS[difference_verdict(difference)]
     digits = metric_digits(claim.metric)
     paper = f" (paper: {claim.paper})" if claim.paper else ""
+    pooled = (f", each pooled over {1 + len(claim.better_seeds)} training seeds (with "
+              f"{', '.join(method_label(m) for m in claim.better_seeds)} and "
+              f"{', '.join(method_label(m) for m in claim.worse_seeds)})") if claim.better_seeds else ""
     return (f"- **{claim.claim}**{paper}: here ({claim.table}, N = {claim.agents}, T = {claim.budget}, "
-            f"{claim.metric}) {better['label']} {interval_text(better)} vs {worse['label']} {interval_text(worse)}, "
+            f"{claim.metric}) {better['label']} {interval_text(better)} vs {worse['label']} {interval_text(worse)}"
+            f"{pooled}, "
             f"paired difference {difference['mean']:+.{digits}f} [{difference['mean_low']:+.{digits}f}, "
             f"{difference['mean_high']:+.{digits}f}] over {difference['episodes']} episodes: **{verdict}**"
             + (" (its 95 % interval holds 0)" if verdict == "inconclusive" else ""))
