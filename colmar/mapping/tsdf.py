@@ -31,9 +31,9 @@ rendered back from its own pose, over 40 random poses; each pinned by tests/test
   whole hash map, ~0.3 us per allocated block whatever the frustum: 1 ms at 4k blocks,
   7 ms at 16k. Depth-only renders (the env's d_before and d_after) therefore run
   `colmar.mapping.raycast`, the same cast compiled on the grid's buffers.
-- `integrate` visits every voxel of the frame's blocks, ~30 ns each (4.3-5.7 ms per 64x64 frame in
+- `integrate` visits every voxel of the frame's blocks, ~30 ns each (4.8-5.7 ms per 64x64 frame in
   `colmar bench sensing`); `colmar.mapping.integration`, its voxel loop compiled on the same buffers,
-  takes 2.6-3.0 ms.
+  takes 2.6-3.1 ms.
 - `extract_point_cloud` / `extract_triangle_mesh` raise on an empty hash map (with blocks
   but no weight above the threshold they return nothing, without error).
 """

@@ -41,7 +41,7 @@ def run_sensing_benchmark(args) -> int:
         rendered = time.perf_counter()
         blocks = tsdf.integrate(depth[0], rgb[0], camera, extrinsic)
         integrated = time.perf_counter()
-        open3d_tsdf.integrate(depth[0], rgb[0], camera, extrinsic, blocks)
+        open3d_tsdf.integrate(depth[0], rgb[0], camera, extrinsic)  # its own block search too, as integrate_ms
         integrated_open3d = time.perf_counter()
         tsdf.render(camera, extrinsic, blocks)
         cast = time.perf_counter()
