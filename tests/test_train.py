@@ -116,6 +116,17 @@ def test_default_config_holds_the_paper_settings():
         load_config(ExperimentConfig, CONFIGS / name)
 
 
+@pytest.mark.parametrize("path", sorted(path.relative_to(CONFIGS).as_posix() for path in
+                                        [*CONFIGS.glob("*.yaml"), *CONFIGS.glob("ablations/*.yaml")]
+                                        if path.name != "tables.yaml"))
+def test_every_recipe_in_configs_loads_and_starts_from_a_kept_file(path):
+    """The recipes the docs cite run as written: strictly valid, and a `train.init_from` names a file the
+    repository keeps (the tables' preset, configs/tables.yaml, is tested in test_tables)."""
+    config = load_config(ExperimentConfig, CONFIGS / path)
+    if config.train.init_from:
+        assert (CONFIGS.parent / config.train.init_from).is_file(), config.train.init_from
+
+
 def test_training_writes_run_directory_checkpoints_and_wandb_files(tmp_path):
     run_dir = tmp_path / "run"
     Trainer(ci_config(), run_dir).run(show_progress=False)
