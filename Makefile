@@ -15,8 +15,13 @@ setup:
 demo: setup
 	$(PY) -m colmar demo $(ARGS)
 
+# The suite on TEST_PROCESSES pytest processes (pytest-xdist; 0 runs it in this one process). Much of its
+# time is waiting (Ray and subprocess start-up, timeouts, polling), so two processes on two cores finish well
+# before one (docs/results.md). Not more by default: each process holds torch, Open3D and Ray (~1.5 GiB).
+# `make test-slow` stays in one process: its `ray stop --force` would end the Rays of tests beside it.
+TEST_PROCESSES ?= 2
 test: setup
-	$(PY) -m pytest $(ARGS)
+	$(PY) -m pytest -n $(TEST_PROCESSES) --dist worksteal $(ARGS)
 
 test-slow: setup
 	$(PY) -m pytest -m "slow" $(ARGS)

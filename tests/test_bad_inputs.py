@@ -137,7 +137,7 @@ def test_a_service_command_leaves_a_later_local_ray_working(capsys):
     mode = os.environ.get("RAY_AUTH_MODE")
     assert main(["service", "status", "--address", "127.0.0.1:1"]) == 2
     assert os.environ.get("RAY_AUTH_MODE") == mode
-    ray.init(num_cpus=1, include_dashboard=False)
+    ray.init(address="local", num_cpus=1, include_dashboard=False)
     try:
         assert ray.get(ray.put(7)) == 7
     finally:

@@ -41,7 +41,7 @@ def local_ray(tmp_path_factory):
     """A local Ray whose workers claim their cores among themselves (cluster/affinity.py), not against a
     training that may run beside the tests."""
     core_locks = tmp_path_factory.mktemp("core-locks")
-    ray.init(num_cpus=2, include_dashboard=False, namespace="colmar",
+    ray.init(address="local", num_cpus=2, include_dashboard=False, namespace="colmar",
              runtime_env={"env_vars": {"COLMAR_CORE_LOCK_DIR": str(core_locks)}})
     yield
     ray.shutdown()

@@ -70,7 +70,7 @@ def test_async_mode_learns_too(tmp_path):
 
     config = load_config(ExperimentConfig, CONFIG, ["train.workers=2", "train.slots_per_worker=1", "train.mode=async",
                                                     "train.max_policy_lag=1"])
-    ray.init(num_cpus=2, include_dashboard=False, namespace="colmar")
+    ray.init(address="local", num_cpus=2, include_dashboard=False, namespace="colmar")
     try:
         trained_beats_untrained(config, tmp_path / "run", pool=RayWorkerPool(config))
     finally:

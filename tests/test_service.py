@@ -30,7 +30,7 @@ def tiny_spec(scenes="procedural-eval:1", **changes) -> JobSpec:
 
 @pytest.fixture
 def local_cluster():
-    ray.init(num_cpus=2, include_dashboard=False, namespace="colmar", log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, namespace="colmar", log_to_driver=False)
     yield
     service.stop_service()
     ray.shutdown()
