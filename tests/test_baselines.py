@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from colmar.baselines import METHODS, check_method, make_policy, method_label
 from colmar.baselines.frontier import geodesic_distances, geodesic_distances_reference
@@ -90,6 +91,36 @@ def test_geodesic_distance_goes_around_a_wall():
     assert distance[source] == 0 and np.isinf(distance[np.ravel_multi_index((4, 0, 0), free.shape)])
     # Straight across is 4; around the wall's end: 10 straight + 4 diagonal cells.
     assert distance[target] == pytest.approx(10 + 4 * np.sqrt(2))
+
+
+def test_the_view_target_is_the_whole_grid_dilations_at_the_faces_and_inside():
+    """`_view_target` dilates the cluster in its bounding box plus one cell: the same point as the dilation of
+    the whole grid, for clusters against the grid's faces and corners as well as inside it."""
+    from types import SimpleNamespace
+
+    from colmar.baselines.frontier import FrontierPolicy
+
+    rng = np.random.default_rng(7)
+    grid = GridSpec(origin=np.array([-1.0, 2.0, 0.5]), shape=(14, 11, 6), cell_size=0.1)
+    state = np.where(rng.random(grid.shape) < 0.5, UNKNOWN, 0).astype(np.int8)
+    flight = rng.random(grid.shape) < 0.8
+    env = SimpleNamespace(scene=SimpleNamespace(grid=grid, flight_mask=flight),
+                          team_map=SimpleNamespace(occupancy=SimpleNamespace(state=state)))
+    labels = np.zeros(grid.shape, dtype=np.int32)
+    labels[0:3, 0:2, 0:2] = 1  # the min corner
+    labels[12:14, 9:11, 4:6] = 2  # the max corner
+    labels[5:8, 4, 2:4] = 3  # inside
+    labels[6, 0:11, 5] = 4  # from face to face
+    six = ndimage.generate_binary_structure(3, 1)
+    for target in range(1, 5):
+        cells = np.flatnonzero(labels.reshape(-1) == target)
+        for goal in (int(cells[0]), int(cells[-1])):
+            whole = np.argwhere(ndimage.binary_dilation(labels == target, structure=six) & (state == UNKNOWN) & flight)
+            goal_index = np.array(np.unravel_index(goal, grid.shape))
+            close = np.linalg.norm(whole - goal_index, axis=1) * grid.cell_size <= 1.0
+            chosen = whole[close] if close.any() else whole
+            expected = grid.origin + (chosen.mean(axis=0) + 0.5) * grid.cell_size
+            np.testing.assert_array_equal(FrontierPolicy()._view_target(env, labels, target, goal), expected)
 
 
 def test_grid_dijkstra_matches_scipy_on_a_random_volume_and_its_paths_are_shortest():

@@ -266,14 +266,20 @@ class FrontierPolicy:
         path_cells = np.array(chain[::-1])
         plan.goal = goal
         plan.path = grid.origin + (np.column_stack(np.unravel_index(path_cells, grid.shape)) + 0.5) * grid.cell_size
-        plan.view_target = self._view_target(env, labels == target, goal)
+        plan.view_target = self._view_target(env, labels, target, goal)
 
-    def _view_target(self, env, cluster: np.ndarray, goal: int) -> np.ndarray:
-        """Centroid of the unknown flight cells next to the cluster, near the goal (else all of them)."""
+    def _view_target(self, env, labels: np.ndarray, target: int, goal: int) -> np.ndarray:
+        """Centroid of the unknown flight cells next to cluster `target` of `labels`, near the goal (else all of
+        them)."""
         grid = env.scene.grid
-        unknown = (env.team_map.occupancy.state == UNKNOWN) & env.scene.flight_mask
+        # The one-cell dilation reaches one cell past the cluster's bounding box: only that box is worked on
+        # (the same cells, in the same order, as on the whole grid).
+        box = tuple(slice(max(axis.start - 1, 0), axis.stop + 1)
+                    for axis in ndimage.find_objects(labels, max_label=target)[target - 1])
+        unknown = (env.team_map.occupancy.state[box] == UNKNOWN) & env.scene.flight_mask[box]
+        cluster = labels[box] == target
         near = ndimage.binary_dilation(cluster, structure=ndimage.generate_binary_structure(3, 1)) & unknown
-        index = np.argwhere(near)
+        index = np.argwhere(near) + np.array([axis.start for axis in box])
         goal_index = np.array(np.unravel_index(goal, grid.shape))
         if len(index) == 0:
             return grid.origin + (goal_index + 0.5) * grid.cell_size
