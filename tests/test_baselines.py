@@ -1,11 +1,13 @@
 """Baselines (greedy, frontier) and the oracle reference: action space, determinism, parts, and that they beat random."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from scipy import ndimage
 
 from colmar.baselines import METHODS, check_method, make_policy, method_label
-from colmar.baselines.frontier import geodesic_distances, geodesic_distances_reference
+from colmar.baselines.frontier import FrontierPolicy, geodesic_distances, geodesic_distances_reference
 from colmar.baselines.greedy import RayFan
 from colmar.baselines.oracle import count_new_visible
 from colmar.env import EnvConfig, ReconstructionEnv
@@ -96,10 +98,6 @@ def test_geodesic_distance_goes_around_a_wall():
 def test_the_view_target_is_the_whole_grid_dilations_at_the_faces_and_inside():
     """`_view_target` dilates the cluster in its bounding box plus one cell: the same point as the dilation of
     the whole grid, for clusters against the grid's faces and corners as well as inside it."""
-    from types import SimpleNamespace
-
-    from colmar.baselines.frontier import FrontierPolicy
-
     rng = np.random.default_rng(7)
     grid = GridSpec(origin=np.array([-1.0, 2.0, 0.5]), shape=(14, 11, 6), cell_size=0.1)
     state = np.where(rng.random(grid.shape) < 0.5, UNKNOWN, 0).astype(np.int8)

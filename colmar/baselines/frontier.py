@@ -44,6 +44,7 @@ from colmar.mapping.occupancy import FREE, UNKNOWN
 
 ACTION = {name: index for index, (name, _, _) in enumerate(PRIMITIVES)}
 STRUCTURE_26 = np.ones((3, 3, 3), dtype=bool)
+STRUCTURE_6 = ndimage.generate_binary_structure(3, 1)
 # Half of the 26-neighbourhood: every undirected edge once.
 HALF_OFFSETS = [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
                 if (dx, dy, dz) > (0, 0, 0)]
@@ -202,7 +203,7 @@ class FrontierPolicy:
         """Per-cell path cost factor: BORDER_PENALTY next to the flight volume's edge, where moves get blocked."""
         if self._border is None:
             flight = env.scene.flight_mask
-            interior = ndimage.binary_erosion(flight, structure=ndimage.generate_binary_structure(3, 1),
+            interior = ndimage.binary_erosion(flight, structure=STRUCTURE_6,
                                               border_value=0)
             self._border = np.where(flight & ~interior, BORDER_PENALTY, 1.0)
         return self._border
@@ -278,7 +279,7 @@ class FrontierPolicy:
                     for axis in ndimage.find_objects(labels, max_label=target)[target - 1])
         unknown = (env.team_map.occupancy.state[box] == UNKNOWN) & env.scene.flight_mask[box]
         cluster = labels[box] == target
-        near = ndimage.binary_dilation(cluster, structure=ndimage.generate_binary_structure(3, 1)) & unknown
+        near = ndimage.binary_dilation(cluster, structure=STRUCTURE_6) & unknown
         index = np.argwhere(near) + np.array([axis.start for axis in box])
         goal_index = np.array(np.unravel_index(goal, grid.shape))
         if len(index) == 0:
