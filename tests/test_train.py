@@ -112,8 +112,6 @@ def test_default_config_holds_the_paper_settings():
     ppo = config.ppo
     assert (ppo.lr, ppo.clip_coef, ppo.gamma, ppo.gae_lambda, ppo.ent_coef, ppo.vf_coef, ppo.update_epochs,
             ppo.rollout_steps) == (1e-4, 0.1, 0.99, 0.95, 0.01, 0.5, 2, 128)
-    for name in ("ci.yaml", "local.yaml", "cluster.yaml"):
-        load_config(ExperimentConfig, CONFIGS / name)
 
 
 @pytest.mark.parametrize("path", sorted(path.relative_to(CONFIGS).as_posix() for path in
