@@ -9,7 +9,7 @@ from scipy import ndimage
 from colmar.baselines import METHODS, check_method, make_policy, method_label
 from colmar.baselines.frontier import FrontierPolicy, geodesic_distances, geodesic_distances_reference
 from colmar.baselines.greedy import RayFan
-from colmar.baselines.oracle import count_new_visible
+from colmar.baselines.oracle import count_new_visible, deviation_gains
 from colmar.env import EnvConfig, ReconstructionEnv
 from colmar.env.config import ObservationConfig, SensorConfig
 from colmar.errors import ColmarError
@@ -151,6 +151,48 @@ def test_oracle_visibility_test_matches_the_coverage_tracker():
     tracker.update(depths, env.camera, extrinsics)
     agree = np.mean(ours == tracker.seen)
     assert ours.sum() > 100 and agree > 0.999  # only pixel-border rounding may differ
+
+
+def test_a_deviation_gain_is_what_the_coverage_tracker_would_gain_from_each_view():
+    import copy
+
+    from colmar.baselines.greedy import candidate_poses
+    from colmar.env.collision import blocked_by_scene
+    env = ReconstructionEnv(ONE_ROOM, SMALL)
+    env.reset(seed=0, options={"scene_index": 0})
+    env.step({agent: 0 for agent in env.agents})
+
+    def tracker_gain(pose):  # coverage points the tracker itself would gain from a view at `pose`
+        tracker = copy.deepcopy(env.coverage)
+        before = tracker.coverage()
+        extrinsics = extrinsic_matrices(pose[None])
+        depths, _ = env.scene.renderer.render(env.camera, extrinsics, with_color=False)
+        tracker.update(depths, env.camera, extrinsics)
+        return tracker.coverage() - before
+
+    candidates = candidate_poses(env, env.poses[0])
+    by_action = [tracker_gain(pose) for pose in candidates]
+    best, worst = int(np.argmax(by_action)), int(np.argmin(by_action))
+    expected = by_action[best] - by_action[worst]
+    assert expected > 1.0  # some primitive sees much more than another
+    # agent 0 takes the best view where the hint was the worst; agent 1 follows its hint
+    gains = deviation_gains(env, np.array([best, 1]), np.array([worst, 1]), max_samples=10**9)
+    assert gains[1] == 0.0 and abs(gains[0] - expected) < 0.05 * expected  # pixel-border rounding only
+
+    # a forward move into the wall keeps the pose: its gain is the current view's
+    start = env.poses[0].copy()
+    start[3] = np.pi  # facing -x
+    for x in np.linspace(start[0], env.scene.bounds[0][0], 40):
+        env.poses[0] = [x, *start[1:]]
+        if blocked_by_scene(env.scene, env.poses[:1, :3], candidate_poses(env, env.poses[0])[:1, :3],
+                            env.config.agent_radius)[0]:
+            break
+    else:
+        pytest.fail("no wall within reach along -x")
+    yaw_left = candidate_poses(env, env.poses[0])[6]
+    gains = deviation_gains(env, np.array([0, 1]), np.array([6, 1]), max_samples=10**9)
+    expected = tracker_gain(env.poses[0]) - tracker_gain(yaw_left)
+    assert abs(gains[0] - expected) <= 0.05 * abs(expected) + 1e-9
 
 
 def test_greedy_and_frontier_beat_random_on_a_small_split():

@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 import yaml
@@ -426,3 +427,26 @@ def test_a_hint_run_logs_how_often_it_followed_the_planner(tmp_path):
     assert rows[0]["hint_follow_rate"] == 1.0  # a prior of 20 on the suggestion (e^-20): nothing else is sampled
     plain = Trainer(ci_config("train.iterations=1"), tmp_path / "plain").run(show_progress=False)
     assert "hint_follow_rate" not in plain[0]
+
+
+def test_the_deviation_reward_pays_what_leaving_the_hint_gained_and_only_where_an_agent_left_it():
+    from colmar.train.rollouts import RolloutCollector
+
+    plain = RolloutCollector(ci_config("policy.hint=frontier", "train.slots_per_worker=2")).collect(8)
+    weighted = RolloutCollector(ci_config("policy.hint=frontier", "train.slots_per_worker=2",
+                                          "teacher.deviation_weight=0.5")).collect(8)
+    assert plain.deviation_gains is None
+    # the same seeds and weights: the same actions and env rewards, the deviation reward on top
+    assert (weighted.actions == plain.actions).all()
+    left = weighted.actions != weighted.observations["hint"].argmax(-1)
+    assert left.any() and (~left).any()
+    assert (weighted.deviation_gains[~left] == 0).all() and (weighted.deviation_gains[left] != 0).any()
+    np.testing.assert_allclose(weighted.rewards, plain.rewards + 0.5 * weighted.deviation_gains, atol=1e-5)
+
+
+def test_the_deviation_reward_needs_the_planner_hint(tmp_path):
+    with pytest.raises(ConfigError, match="teacher.deviation_weight > 0 needs policy.hint"):
+        Trainer(ci_config("teacher.deviation_weight=1"), tmp_path / "run")
+    rows = Trainer(ci_config("policy.hint=frontier", "teacher.deviation_weight=1", "train.iterations=1"),
+                   tmp_path / "hinted").run(show_progress=False)
+    assert np.isfinite(rows[0]["reward_deviation"]) and "stage_ms/deviation" in rows[0]

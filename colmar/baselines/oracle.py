@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from colmar.baselines.greedy import candidate_poses, candidate_validity
+from colmar.env.collision import blocked_by_scene
 from colmar.geometry import PinholeCamera, extrinsic_matrices
 
 
@@ -36,6 +37,43 @@ def count_new_visible(points: np.ndarray, depths: np.ndarray, camera: PinholeCam
     return inside & (measured > 0) & (np.abs(z - measured) <= tau)
 
 
+def unseen_samples(tracker, max_samples: int) -> tuple[np.ndarray, float]:
+    """The (M, 3) GT samples not yet seen (observable ones, where the tracker knows them), a fixed stride
+    subset of at most `max_samples`, and the coverage points (%) one of them stands for."""
+    wanted = ~tracker.seen if tracker.observable is None else (~tracker.seen & tracker.observable)
+    index = np.flatnonzero(wanted)
+    stride = max(1, int(np.ceil(len(index) / max_samples)))
+    total = len(tracker.gt_points) if tracker.observable is None else int(np.count_nonzero(tracker.observable))
+    return tracker.gt_points[index[::stride]], 100.0 * stride / max(total, 1)
+
+
+def newly_visible(env, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(K, M) bool: which of `points` the GT view from each of the (K, 5) poses would see."""
+    extrinsics = extrinsic_matrices(poses)
+    depths, _ = env.scene.renderer.render(env.camera, extrinsics, with_color=False)
+    return count_new_visible(points, depths, env.camera, extrinsics, env.coverage.tau)
+
+
+def deviation_gains(env, actions: np.ndarray, hints: np.ndarray, max_samples: int = 30_000) -> np.ndarray:
+    """(N,) for each agent whose action is not its hint: the coverage points (%) the view after its action
+    would newly see minus what the view after the hint's would, each alone from the current state (a move
+    the scene blocks keeps the pose); 0 where the agent follows the hint. Training only: it reads GT."""
+    gains = np.zeros(len(actions))
+    deviating = np.flatnonzero(np.asarray(actions) != np.asarray(hints))
+    if not len(deviating):
+        return gains
+    points, points_per_sample = unseen_samples(env.coverage, max_samples)
+    for agent_index in deviating:
+        pose = env.poses[agent_index]
+        candidates = candidate_poses(env, pose)[[actions[agent_index], hints[agent_index]]]
+        blocked = blocked_by_scene(env.scene, np.repeat(pose[None, :3], 2, axis=0), candidates[:, :3],
+                                   env.config.agent_radius)
+        candidates[blocked] = pose
+        taken, suggested = newly_visible(env, candidates, points).sum(axis=1)
+        gains[agent_index] = (int(taken) - int(suggested)) * points_per_sample
+    return gains
+
+
 class OraclePolicy:
     """Greedy on true coverage gain, with GT access (reference only; see the module docstring)."""
 
@@ -52,12 +90,7 @@ class OraclePolicy:
         self._turn = 0
 
     def act(self, env, observations: dict) -> dict[str, int]:
-        tracker = env.coverage
-        wanted = ~tracker.seen if tracker.observable is None else (~tracker.seen & tracker.observable)
-        index = np.flatnonzero(wanted)
-        if len(index) > self.max_samples:
-            index = index[::int(np.ceil(len(index) / self.max_samples))]
-        points = tracker.gt_points[index]
+        points, _ = unseen_samples(env.coverage, self.max_samples)
         available = np.ones(len(points), dtype=bool)
         n = len(env.agents)
         committed: dict[int, np.ndarray] = {}
@@ -66,9 +99,7 @@ class OraclePolicy:
         self._turn += 1
         for agent_index in order:
             candidates = candidate_poses(env, env.poses[agent_index])
-            extrinsics = extrinsic_matrices(candidates)
-            depths, _ = env.scene.renderer.render(env.camera, extrinsics, with_color=False)
-            seen = count_new_visible(points, depths, env.camera, extrinsics, tracker.tau) & available
+            seen = newly_visible(env, candidates, points) & available
             gains = seen.sum(axis=1).astype(np.float64)
             gains[~candidate_validity(env, agent_index, candidates, committed)] = -np.inf
             best = np.flatnonzero(gains == gains.max())

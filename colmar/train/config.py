@@ -62,7 +62,9 @@ TEACHERS = ("none", "frontier", "greedy", "oracle")
 @dataclass(frozen=True)
 class TeacherConfig:
     """Kickstarting (Schmitt et al. 2018): the rollout workers run a privileged teacher read-only on the same
-    env state, and the learner adds weight * CE(pi(.|o), a_teacher) to the PPO loss, annealed to 0."""
+    env state, and the learner adds weight * CE(pi(.|o), a_teacher) to the PPO loss, annealed to 0. Beside it,
+    or alone, `deviation_weight` pays an agent, in its reward, what leaving the planner's hint gained in GT
+    coverage over following it for one step (a privileged evaluator, never an input)."""
 
     method: str = option("none", "teacher that labels every agent-step: none (pure PPO, the paper's setting), "
                                  "frontier, greedy (map-only heuristics) or oracle (reads the GT mesh; ~50 ms "
@@ -70,6 +72,11 @@ class TeacherConfig:
     weight: float = option(1.0, "distillation weight at iteration 0", low=0.0)
     anneal_iterations: int = option(200, "the weight falls linearly to 0 over this many iterations (0: constant)",
                                     low=0)
+    deviation_weight: float = option(0.0, "a privileged per-step reward for leaving the planner's hint "
+                                          "(needs policy.hint): weight x (the GT coverage points the view after "
+                                          "the taken primitive would newly see - those the hint's would), "
+                                          "counted where the two differ (0: off; one render per deviation)",
+                                     low=0.0)
 
     def weight_at(self, iteration: int) -> float:
         """The distillation weight of the update that follows `iteration` completed ones."""

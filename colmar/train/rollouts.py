@@ -16,6 +16,7 @@ import torch
 
 from colmar.baselines import make_policy
 from colmar.baselines.hints import PlannerHints
+from colmar.baselines.oracle import deviation_gains
 from colmar.env import ReconstructionEnv
 from colmar.env.batched import BatchedEnvs
 from colmar.env.primitives import num_primitives
@@ -76,6 +77,7 @@ class Fragment:
     collect_seconds: float
     episodes: list[dict] = field(default_factory=list)
     teacher_actions: np.ndarray | None = None  # (T, B) int64: the teacher's action at each agent-step (teacher.method)
+    deviation_gains: np.ndarray | None = None  # (T, B) GT coverage points of leaving the hint (teacher.deviation_weight)
     stage_seconds: dict[str, float] = field(default_factory=dict)  # exclusive seconds per stage (colmar.stages)
     cpu_seconds: float = 0.0  # the worker process's CPU time (all its threads) while collecting
 
@@ -115,6 +117,14 @@ class RolloutCollector:
             return self.observations["hint"].argmax(-1)
         with stage("teacher"):  # one call per slot: a planning teacher's state advances with each call
             return np.concatenate([self._teacher_act(slot) for slot in range(self.envs.num_slots)])
+
+    def _deviation_gains(self, actions: np.ndarray) -> np.ndarray:
+        """(S*N,) `deviation_gains` of each slot's agents for `actions` in the envs' current states."""
+        slots, agents = self.envs.num_slots, self.envs.num_agents
+        hints = self.observations["hint"].argmax(-1).reshape(slots, agents)
+        with stage("deviation"):
+            return np.concatenate([deviation_gains(env, actions.reshape(slots, agents)[slot], hints[slot])
+                                   for slot, env in enumerate(self.envs.envs)])
 
     def _teacher_act(self, slot: int) -> np.ndarray:
         actions = self.teachers[slot].act(self.envs.envs[slot], None)
@@ -158,6 +168,8 @@ class RolloutCollector:
         coverage, frontier = np.zeros((steps, slots)), np.zeros((steps, slots))
         with_teacher = self.teachers is not None or self.teacher_is_hint
         teacher_actions = np.zeros((steps, width), np.int64) if with_teacher else None
+        deviation_weight = self.config.teacher.deviation_weight
+        deviations = np.zeros((steps, width), np.float32) if deviation_weight else None
         episodes: list[dict] = []
         for t in range(steps):
             with stage("pack"):
@@ -166,11 +178,15 @@ class RolloutCollector:
             actions[t], arrays["logprobs"][t], arrays["values"][t] = self._act(self.observations)
             if with_teacher:
                 teacher_actions[t] = self._teacher_actions()
+            if deviations is not None:
+                deviations[t] = self._deviation_gains(actions[t])
             result = self.envs.step(actions[t].reshape(slots, agents))
             if self.teachers:
                 for slot in result.final_observations:  # that slot reset in this step: a new episode for its teacher
                     self._teacher_reset(slot)
             arrays["rewards"][t] = result.rewards.reshape(-1)
+            if deviations is not None:
+                arrays["rewards"][t] += deviation_weight * deviations[t]
             terminated[t], truncated[t] = result.terminated.reshape(-1), result.truncated.reshape(-1)
             terms[t] = result.reward_terms.reshape(width, -1)
             coverage[t], frontier[t] = result.coverage, result.frontier_ratio
@@ -192,4 +208,5 @@ class RolloutCollector:
             last_values=last_values.astype(np.float32), coverage=coverage, frontier_ratio=frontier,
             policy_version=self.policy_version, worker_index=self.worker_index,
             collect_seconds=time.perf_counter() - started, episodes=episodes, teacher_actions=teacher_actions,
+            deviation_gains=deviations,
             stage_seconds=CLOCK.take(), cpu_seconds=time.process_time() - cpu_started)

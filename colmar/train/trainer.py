@@ -30,7 +30,7 @@ import torch
 from colmar import jsonout
 from colmar.config import save_config, to_dict
 from colmar.env.reconstruction import REWARD_TERMS
-from colmar.errors import ClusterLost, ColmarError
+from colmar.errors import ClusterLost, ColmarError, ConfigError
 from colmar.rl import Learner, PPOConfig, RolloutBatch
 from colmar.stages import fragment_stage_ms
 from colmar.train import checkpoint as ckpt
@@ -131,6 +131,9 @@ class Trainer:
         torch.manual_seed(config.train.seed)
         np.random.seed(config.train.seed)
         self.device = resolve_device(config.train.device)
+        if config.teacher.deviation_weight and config.policy.hint == "none":
+            raise ConfigError("teacher.deviation_weight > 0 needs policy.hint: the reward is for leaving the "
+                              "planner's hint")
         self.learner = Learner(build_policy(config), self.ppo, self.device, seed=config.train.seed,
                                total_updates=config.train.iterations)
         self.iteration, self.env_steps = 0, 0
@@ -212,8 +215,12 @@ class Trainer:
             "fragments": len(fragments), "stale_fragments": stale, "time": time.time(),
         }
         if "hint" in fragments[0].observations:  # policy.hint: how often the sampled action was the planner's
-            metrics["hint_follow_rate"] = float(np.mean(np.concatenate(
-                [(f.actions == f.observations["hint"].argmax(-1)).ravel() for f in fragments])))
+            followed = np.concatenate([(f.actions == f.observations["hint"].argmax(-1)).ravel() for f in fragments])
+            metrics["hint_follow_rate"] = float(np.mean(followed))
+        if fragments[0].deviation_gains is not None:  # teacher.deviation_weight: what leaving the hint gained
+            gains = np.concatenate([f.deviation_gains.ravel() for f in fragments])
+            metrics["reward_deviation"] = self.config.teacher.deviation_weight * float(gains.mean())
+            metrics["deviation_gain_mean"] = float(gains[~followed].mean()) if (~followed).any() else None
         for fragment in fragments:
             metrics[f"worker_{fragment.worker_index}_env_steps_per_s"] = fragment.agent_steps / fragment.collect_seconds
         metrics["worker_cores_used"] = float(np.mean([f.cores_used for f in fragments]))
