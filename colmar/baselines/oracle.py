@@ -10,6 +10,9 @@ tracker (`count_new_visible` reimplements its projection test on a copy of the
 candidates). Agents choose one after another, agent order rotating every step;
 samples an earlier agent's chosen view sees are not counted again. Invalid moves
 and ties are handled as in `greedy`.
+
+`deviation_gains` is the same count for two views per agent, the primitive taken and
+the planner's hint: the privileged reward of `teacher.deviation_weight` in training.
 """
 
 from __future__ import annotations
