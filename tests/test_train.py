@@ -432,9 +432,11 @@ def test_a_hint_run_logs_how_often_it_followed_the_planner(tmp_path):
 def test_the_deviation_reward_pays_what_leaving_the_hint_gained_and_only_where_an_agent_left_it():
     from colmar.train.rollouts import RolloutCollector
 
-    plain = RolloutCollector(ci_config("policy.hint=frontier", "train.slots_per_worker=2")).collect(8)
+    plain = RolloutCollector(ci_config("policy.hint=frontier", "train.slots_per_worker=2"))
     weighted = RolloutCollector(ci_config("policy.hint=frontier", "train.slots_per_worker=2",
-                                          "teacher.deviation_weight=0.5")).collect(8)
+                                          "teacher.deviation_weight=0.5"))
+    weighted.set_weights(plain.model.state_dict(), 0)
+    plain, weighted = plain.collect(8), weighted.collect(8)
     assert plain.deviation_gains is None
     # the same seeds and weights: the same actions and env rewards, the deviation reward on top
     assert (weighted.actions == plain.actions).all()
