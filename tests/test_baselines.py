@@ -1,5 +1,6 @@
 """Baselines (greedy, frontier) and the oracle reference: action space, determinism, parts, and that they beat random."""
 
+import copy
 from types import SimpleNamespace
 
 import numpy as np
@@ -8,9 +9,10 @@ from scipy import ndimage
 
 from colmar.baselines import METHODS, check_method, make_policy, method_label
 from colmar.baselines.frontier import FrontierPolicy, geodesic_distances, geodesic_distances_reference
-from colmar.baselines.greedy import RayFan
+from colmar.baselines.greedy import RayFan, candidate_poses
 from colmar.baselines.oracle import count_new_visible, deviation_gains
 from colmar.env import EnvConfig, ReconstructionEnv
+from colmar.env.collision import blocked_by_scene
 from colmar.env.config import ObservationConfig, SensorConfig
 from colmar.errors import ColmarError
 from colmar.geometry import extrinsic_matrices
@@ -154,10 +156,6 @@ def test_oracle_visibility_test_matches_the_coverage_tracker():
 
 
 def test_a_deviation_gain_is_what_the_coverage_tracker_would_gain_from_each_view():
-    import copy
-
-    from colmar.baselines.greedy import candidate_poses
-    from colmar.env.collision import blocked_by_scene
     env = ReconstructionEnv(ONE_ROOM, SMALL)
     env.reset(seed=0, options={"scene_index": 0})
     env.step({agent: 0 for agent in env.agents})
