@@ -61,6 +61,21 @@ class _AgentPlan:
     given_up: set = field(default_factory=set)
 
 
+@dataclass
+class GoalRanking:
+    """One agent's candidate clusters at a replan (`FrontierPolicy.rank`); per-label arrays have count + 1 rows."""
+
+    targets: np.ndarray  # (K,) cluster labels: the planner's choice, then by (claimed, -utility)
+    labels: np.ndarray  # the grid's cluster labels (0: not a frontier cell)
+    nearest: np.ndarray  # flat index of each cluster's nearest cell
+    predecessor: np.ndarray  # Dijkstra predecessors from the agent's cell
+    sizes: np.ndarray  # cells per cluster
+    cost: np.ndarray  # path cost to each cluster's nearest cell, metres
+    utility: np.ndarray  # size / (cost + 0.5), with the current cluster's hysteresis bonus
+    claimed: np.ndarray  # bool: holds, or lies within claim_radius of, a teammate's goal
+    current: int  # the label of the agent's current goal's cluster (0: none)
+
+
 def geodesic_distances(traversable: np.ndarray, source: int, cell_size: float,
                        penalty: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Dijkstra over 26-connected traversable cells from flat cell `source`, on the implicit grid graph.
@@ -209,6 +224,12 @@ class FrontierPolicy:
         return self._border
 
     def _plan(self, env, index: int, keep_current: bool) -> None:
+        self._commit(env, index, self.rank(env, index, keep_current), 0)
+
+    def rank(self, env, index: int, keep_current: bool) -> GoalRanking | None:
+        """Agent `index`'s reachable frontier clusters from the current team map, the planner's own choice
+        first, then the others by (claimed by a teammate, -utility); None when there is none. Reads, never
+        changes, the plans (its one side effect is the tie-break's draw from the planner's random stream)."""
         plan = self._plans[index]
         grid = env.scene.grid
         state = env.team_map.occupancy.state
@@ -224,9 +245,8 @@ class FrontierPolicy:
             frontier.reshape(-1)[np.fromiter(plan.given_up, dtype=np.int64)] = False
         labels, count = ndimage.label(frontier, structure=STRUCTURE_26)
         flat_labels = labels.reshape(-1)
-        previous_goal, plan.goal, plan.path, plan.view_target, plan.cursor, plan.age = plan.goal, None, None, None, 0, 0
         if count == 0:
-            return
+            return None
         cells = np.flatnonzero(flat_labels)
         cell_labels = flat_labels[cells]
         sizes = np.bincount(cell_labels, minlength=count + 1).astype(np.float64)
@@ -240,8 +260,9 @@ class FrontierPolicy:
         utility = sizes / (cost + 0.5)
         utility[0] = -np.inf
         utility[(sizes < self.min_cluster) | ~np.isfinite(cost)] = -np.inf
-        if keep_current and previous_goal is not None and flat_labels[previous_goal]:
-            utility[flat_labels[previous_goal]] *= self.hysteresis
+        current = int(flat_labels[plan.goal]) if plan.goal is not None else 0
+        if keep_current and current:
+            utility[current] *= self.hysteresis
         # Coordination: clusters that teammates are heading for.
         claimed = np.zeros(count + 1, dtype=bool)
         goal_points = grid.origin + (np.column_stack(np.unravel_index(nearest, grid.shape)) + 0.5) * grid.cell_size
@@ -253,21 +274,35 @@ class FrontierPolicy:
             claimed |= np.linalg.norm(goal_points - other_point, axis=1) < self.claim_radius
         claimed[0] = False
         open_utility = np.where(claimed, -np.inf, utility)
-        if np.isfinite(open_utility).any():
-            utility = open_utility
-        if not np.isfinite(utility).any():
-            return
-        best = np.flatnonzero(utility == utility.max())
+        chosen_utility = open_utility if np.isfinite(open_utility).any() else utility
+        if not np.isfinite(chosen_utility).any():
+            return None
+        best = np.flatnonzero(chosen_utility == chosen_utility.max())
         target = int(best[0]) if len(best) == 1 else int(self._rng.choice(best))
-        goal = int(nearest[target])
+        others = np.flatnonzero(np.isfinite(utility))
+        others = others[others != target]
+        others = others[np.lexsort((others, -utility[others], claimed[others]))]
+        return GoalRanking(targets=np.r_[target, others].astype(np.int64), labels=labels, nearest=nearest,
+                           predecessor=predecessor, sizes=sizes, cost=cost, utility=utility, claimed=claimed,
+                           current=current)
+
+    def _commit(self, env, index: int, ranking: GoalRanking | None, choice: int) -> None:
+        """Agent `index` heads for cluster `ranking.targets[choice]` (no goal when `ranking` is None)."""
+        plan = self._plans[index]
+        plan.goal, plan.path, plan.view_target, plan.cursor, plan.age = None, None, None, 0, 0
+        if ranking is None:
+            return
+        grid = env.scene.grid
+        target = int(ranking.targets[choice])
+        goal = int(ranking.nearest[target])
         # Path: walk the predecessors back from the goal.
         chain = [goal]
-        while predecessor[chain[-1]] >= 0:
-            chain.append(int(predecessor[chain[-1]]))
+        while ranking.predecessor[chain[-1]] >= 0:
+            chain.append(int(ranking.predecessor[chain[-1]]))
         path_cells = np.array(chain[::-1])
         plan.goal = goal
         plan.path = grid.origin + (np.column_stack(np.unravel_index(path_cells, grid.shape)) + 0.5) * grid.cell_size
-        plan.view_target = self._view_target(env, labels, target, goal)
+        plan.view_target = self._view_target(env, ranking.labels, target, goal)
 
     def _view_target(self, env, labels: np.ndarray, target: int, goal: int) -> np.ndarray:
         """Centroid of the unknown flight cells next to cluster `target` of `labels`, near the goal (else all of
@@ -346,6 +381,12 @@ class FrontierPolicy:
         return None  # the waypoint cannot be approached with the primitives from here
 
     def act(self, env, observations: dict) -> dict[str, int]:
+        return self.step_plans(env, self.replans(env), {}, {})
+
+    def replans(self, env) -> dict[int, bool]:
+        """The agents that replan in this step's `act`, each with `keep_current` (True for the periodic
+        replan, whose current cluster gets the hysteresis bonus; False when its goal is gone, it has none,
+        or its last move was blocked)."""
         if self._grid is not env.scene.grid or len(self._plans) != len(env.possible_agents):
             self.reset(env, 0)
         n = len(env.agents)
@@ -353,16 +394,31 @@ class FrontierPolicy:
         if self._last_poses is not None and len(self._last_poses) == n:
             translated = np.array([PRIMITIVES[a][1] != (0, 0, 0) for a in self._last_actions])
             moved = ~(translated & np.all(np.isclose(self._last_poses, env.poses), axis=1))
+        replans = {}
+        for index in range(n):
+            plan = self._plans[index]
+            vanished = plan.goal is not None and not env.team_map.frontier.reshape(-1)[plan.goal]
+            if plan.goal is None or vanished or not moved[index]:
+                replans[index] = False
+            elif plan.age + 1 > self.replan_every:
+                replans[index] = True
+        return replans
+
+    def step_plans(self, env, replans: dict[int, bool], rankings: dict[int, GoalRanking | None],
+                   choices: dict[int, int]) -> dict[str, int]:
+        """One step's primitives: agents act in turn, each replanning (`replans`) first. A ranking given in
+        `rankings` (from `rank`, this same state) is committed to at `choices[index]` (default 0, the
+        planner's own choice); an agent of `replans` without one ranks when its turn comes, after its
+        teammates' new goals."""
+        n = len(env.agents)
         actions = np.zeros(n, dtype=np.int64)
         committed: dict[int, np.ndarray] = {}
         for index in range(n):
             plan = self._plans[index]
             plan.age += 1
-            vanished = plan.goal is not None and not env.team_map.frontier.reshape(-1)[plan.goal]
-            if plan.goal is None or vanished or not moved[index]:
-                self._plan(env, index, keep_current=False)
-            elif plan.age > self.replan_every:
-                self._plan(env, index, keep_current=True)
+            if index in replans:
+                ranking = rankings[index] if index in rankings else self.rank(env, index, replans[index])
+                self._commit(env, index, ranking, choices.get(index, 0))
             candidates = candidate_poses(env, env.poses[index])
             valid = candidate_validity(env, index, candidates, committed)
             action = self._decide(env, index, plan, valid, candidates)
