@@ -269,7 +269,7 @@ def test_following_the_frontier_hint_replays_the_frontier_baseline():
     from colmar.baselines.hints import PlannerHints
 
     batch = BatchedEnvs([ReconstructionEnv(ONE_ROOM, SMALL)], base_seed=3,
-                        hint_planners=[PlannerHints("frontier")])
+                        planners=[PlannerHints("frontier")])
     observations = batch.reset()
     env = ReconstructionEnv(ONE_ROOM, SMALL)
     reference_observations, _ = env.reset(seed=batch.episode_seeds[0])

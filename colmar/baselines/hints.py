@@ -1,25 +1,42 @@
-"""A map-only planner's suggested primitive as a policy input (`policy.hint`).
+"""What a map-only planner adds to a learned policy, per env slot (`policy.hint`, `policy.actions`).
 
-With `policy.hint: frontier` every agent's observation gains `hint`, the one-hot of the primitive the
-coordinated frontier planner would take from the same team map. The network adds a learned prior on it
-to its logits, so the policy learns when to follow the planner and when to deviate (residual policy
-learning over a heuristic). The planner reads only the team map and the poses, never ground truth, so
-the policy stays a method, not a reference.
+Two kinds, one interface (`reset(env, seed)`, `observe(env)` -> extra per-agent observations, `primitives(env,
+actions)` -> the primitives the env steps with, `observation_spaces`, `num_actions`):
+
+- `PlannerHints` (`policy.hint: frontier|greedy`): every observation gains `hint`, the one-hot of the primitive
+  the planner would take from the same team map. The network adds a learned prior on it to its logits, so the
+  policy learns when to follow the planner and when to deviate (residual policy learning over a heuristic).
+- `FrontierGoals` (`policy.actions: frontier-goals`): the policy's action is which of the coordinated frontier
+  planner's top-K clusters an agent heads for, chosen whenever the planner replans (every ~10 steps, or when a
+  goal is reached, vanishes or is blocked); the planner drives there with its primitives. Between replans the
+  only valid action is 0, "keep going" (`goal_mask`), which costs PPO nothing: a forced action's log-probability
+  is 0. Action 0 at a replan is the planner's own choice, so the untrained policy starts near the frontier
+  baseline and learns which goal pays: the decision where cooperation lives, on a horizon of ~10 decisions.
+
+The planners read only the team map and the poses, never ground truth, so the policy stays a method, not a
+reference.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from gymnasium import spaces
 
-from colmar.baselines.frontier import FrontierPolicy
+from colmar.baselines.frontier import FrontierPolicy, GoalRanking
 from colmar.baselines.greedy import GreedyPolicy
+from colmar.errors import ConfigError
 from colmar.stages import stage
 
 HINT_PLANNERS = {"frontier": FrontierPolicy, "greedy": GreedyPolicy}
+# Per candidate goal: valid, utility / the planner's choice's, log(1 + size) / 5, path cost, forward, left, up
+# (the agent's yaw frame), claimed by a teammate, the agent's current cluster, the distance to the nearest
+# teammate and to the nearest teammate's goal; distances in units of 5 m, everything clipped to [-2, 2].
+GOAL_FEATURES = 11
+DISTANCE_UNIT = 5.0
 
 
 class PlannerHints:
-    """The planner of one env: `reset` at every episode start, `suggest` for the env's current state."""
+    """The planner of one env: `reset` at every episode start, `observe` for the env's current state."""
 
     def __init__(self, method: str):
         self.planner = HINT_PLANNERS[method]()
@@ -27,10 +44,121 @@ class PlannerHints:
     def reset(self, env, seed: int) -> None:
         self.planner.reset(env, seed)
 
-    def suggest(self, env) -> np.ndarray:
-        """(N, A) float32 one-hot of the planner's primitive for each live agent."""
+    def observe(self, env) -> dict[str, np.ndarray]:
+        """{"hint": (N, A) float32 one-hot of the planner's primitive for each live agent}."""
         with stage("hint"):
             actions = self.planner.act(env, None)
         hints = np.zeros((len(env.agents), env.action_space(env.agents[0]).n), np.float32)
         hints[np.arange(len(env.agents)), [actions[agent] for agent in env.agents]] = 1.0
-        return hints
+        return {"hint": hints}
+
+    @staticmethod
+    def primitives(env, actions: np.ndarray) -> np.ndarray:
+        return np.asarray(actions)
+
+    @staticmethod
+    def num_actions(num_primitives: int) -> int:
+        return num_primitives
+
+    @staticmethod
+    def observation_spaces(num_primitives: int) -> dict[str, spaces.Box]:
+        return {"hint": spaces.Box(0.0, 1.0, (num_primitives,), np.float32)}
+
+
+class FrontierGoals:
+    """The frontier planner of one env, steered by the policy's goal choices (see the module docstring)."""
+
+    def __init__(self, num_candidates: int):
+        self.planner = FrontierPolicy()
+        self.num_candidates = num_candidates
+        self._replans: dict[int, bool] = {}
+        self._rankings: dict[int, GoalRanking | None] = {}
+
+    def reset(self, env, seed: int) -> None:
+        self.planner.reset(env, seed)
+        self._replans, self._rankings = {}, {}
+
+    def observe(self, env) -> dict[str, np.ndarray]:
+        """{"goal_features": (N, K, GOAL_FEATURES), "goal_mask": (N, K)} float32 for the env's current state:
+        the candidates of each agent that replans in the coming step, else only action 0 valid."""
+        n, k = len(env.agents), self.num_candidates
+        features = np.zeros((n, k, GOAL_FEATURES), np.float32)
+        mask = np.zeros((n, k), np.float32)
+        mask[:, 0] = 1.0
+        with stage("hint"):
+            self._replans = self.planner.replans(env)
+            self._rankings = {index: self.planner.rank(env, index, keep) for index, keep in self._replans.items()}
+            for index, ranking in self._rankings.items():
+                if ranking is not None:
+                    count = min(k, len(ranking.targets))
+                    features[index, :count] = self._candidate_features(env, index, ranking, count)
+                    mask[index, :count] = 1.0
+        return {"goal_features": features, "goal_mask": mask}
+
+    def _candidate_features(self, env, index: int, ranking: GoalRanking, count: int) -> np.ndarray:
+        grid = env.scene.grid
+        targets = ranking.targets[:count]
+        cells = ranking.nearest[targets]
+        points = grid.origin + (np.column_stack(np.unravel_index(cells, grid.shape)) + 0.5) * grid.cell_size
+        pose = env.poses[index]
+        delta = points - pose[:3]
+        cos, sin = np.cos(pose[3]), np.sin(pose[3])
+        teammates = [other for other in range(len(env.agents)) if other != index]
+        teammate_goals = [self.planner._plans[other].goal for other in teammates
+                          if self.planner._plans[other].goal is not None]
+
+        def nearest_distance(others: np.ndarray) -> np.ndarray:
+            if len(others) == 0:
+                return np.full(count, 2.0 * DISTANCE_UNIT)
+            return np.linalg.norm(points[:, None] - others[None], axis=2).min(axis=1)
+
+        goal_points = grid.origin + (np.column_stack(np.unravel_index(np.array(teammate_goals, np.int64),
+                                                                      grid.shape)) + 0.5) * grid.cell_size
+        columns = [
+            np.ones(count),
+            ranking.utility[targets] / ranking.utility[targets[0]],
+            np.log1p(ranking.sizes[targets]) / 5.0,
+            ranking.cost[targets] / DISTANCE_UNIT,
+            (cos * delta[:, 0] + sin * delta[:, 1]) / DISTANCE_UNIT,
+            (-sin * delta[:, 0] + cos * delta[:, 1]) / DISTANCE_UNIT,
+            delta[:, 2] / DISTANCE_UNIT,
+            ranking.claimed[targets],
+            targets == ranking.current,
+            nearest_distance(env.poses[teammates, :3]) / DISTANCE_UNIT,
+            nearest_distance(goal_points) / DISTANCE_UNIT,
+        ]
+        return np.clip(np.column_stack(columns), -2.0, 2.0)
+
+    def primitives(self, env, actions: np.ndarray) -> np.ndarray:
+        """The primitives of the coming step, each replanning agent heading for the candidate it chose."""
+        choices = {index: int(actions[index]) for index in self._rankings}
+        for index, choice in choices.items():
+            ranking = self._rankings[index]
+            available = 1 if ranking is None else min(self.num_candidates, len(ranking.targets))
+            if not 0 <= choice < available:
+                raise ValueError(f"agent {index} chose goal {choice} of {available} valid (goal_mask)")
+        for index in range(len(env.agents)):
+            if index not in choices and int(actions[index]) != 0:
+                raise ValueError(f"agent {index} does not replan in this step: its only valid goal action is 0")
+        with stage("hint"):
+            primitives = self.planner.step_plans(env, self._replans, self._rankings, choices)
+        return np.array([primitives[agent] for agent in env.agents], np.int64)
+
+    def num_actions(self, num_primitives: int) -> int:
+        return self.num_candidates
+
+    def observation_spaces(self, num_primitives: int) -> dict[str, spaces.Box]:
+        return {"goal_features": spaces.Box(-2.0, 2.0, (self.num_candidates, GOAL_FEATURES), np.float32),
+                "goal_mask": spaces.Box(0.0, 1.0, (self.num_candidates,), np.float32)}
+
+
+def slot_planner(policy) -> PlannerHints | FrontierGoals | None:
+    """The planner one env slot of a policy with config `policy` (a PolicyConfig) needs, or None."""
+    if policy.actions == "frontier-goals":
+        if policy.hint != "none":
+            raise ConfigError("policy.actions: frontier-goals takes no policy.hint (the planner already drives)")
+        if policy.action_masking:
+            raise ConfigError("policy.actions: frontier-goals takes no policy.action_masking (the planner's moves "
+                              "avoid collisions; goal_mask masks the goals)")
+        return FrontierGoals(policy.goal_candidates)
+    return PlannerHints(policy.hint) if policy.hint != "none" else None

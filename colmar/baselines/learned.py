@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from colmar.baselines.hints import PlannerHints
+from colmar.baselines.hints import slot_planner
 from colmar.config import from_dict, to_dict
 from colmar.errors import ColmarError
 from colmar.train.checkpoint import load_checkpoint
@@ -32,7 +32,7 @@ class CheckpointPolicy:
         """`greedy`: act by the argmax instead of sampling (default: as the file says, `export_policy`'s
         `act`; a training checkpoint samples). `adopt_inputs`: episodes run with the sensor, map and
         observation settings the policy was trained with (`env_config_for`), whatever the caller's; else a
-        caller whose differ gets `check_env_config`'s error. With `policy.hint`, the planner runs here."""
+        caller whose differ gets `check_env_config`'s error. With `policy.hint` or `policy.actions`, the planner runs here."""
         payload = load_checkpoint(path)
         self.adopt_inputs = adopt_inputs
         self.path = path
@@ -42,7 +42,7 @@ class CheckpointPolicy:
         self.name = label or f"ckpt:{path}"
         self.greedy = payload.get("act") == "argmax" if greedy is None else greedy
         self.generator = torch.Generator()
-        self.hints = PlannerHints(self.config.policy.hint) if self.config.policy.hint != "none" else None
+        self.planner = slot_planner(self.config.policy)
 
     def env_config_for(self, config):
         """The env config an episode runs with: `config`, with the trained inputs when `adopt_inputs`."""
@@ -76,13 +76,14 @@ class CheckpointPolicy:
     def reset(self, env, seed: int) -> None:
         self.check_env_config(env.config)
         self.generator.manual_seed(int(np.random.SeedSequence([seed, 0x434B5054]).generate_state(1)[0]))
-        if self.hints:
-            self.hints.reset(env, seed)
+        if self.planner:
+            self.planner.reset(env, seed)
 
     def act(self, env, observations: dict) -> dict[str, int]:
         agents = list(env.agents)
         batch = {key: np.stack([observations[agent][key] for agent in agents]) for key in observations[agents[0]]}
-        if self.hints:
-            batch["hint"] = self.hints.suggest(env)
+        if self.planner:
+            batch.update(self.planner.observe(env))
         actions, _, _ = self.model.act(observation_tensors(batch), self.generator, greedy=self.greedy)
-        return dict(zip(agents, actions.tolist()))
+        primitives = self.planner.primitives(env, actions.numpy()) if self.planner else actions.numpy()
+        return dict(zip(agents, np.asarray(primitives).tolist()))

@@ -5,8 +5,10 @@ its own TSDF. Observations come back stacked over (slot, agent) in slot-major or
 A slot whose episode ends is reset within the same step; the final observation is
 kept so the learner can bootstrap a truncated episode with V(final observation).
 Episodes are seeded by (base seed, worker, slot, episode), so any slot's history
-can be replayed. With `hint_planners` (policy.hint) every observation also carries
-`hint`, the (N, A) suggestion of that slot's planner for the state it describes.
+can be replayed. With `planners` (colmar.baselines.hints: policy.hint, policy.actions) every
+observation also carries that slot's planner's additions for the state it describes (`hint`, or
+`goal_features` and `goal_mask`), and the planner turns the policy's actions into the primitives the env
+steps with.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 from colmar.env.reconstruction import REWARD_TERMS, ReconstructionEnv
 
 def stack_observations(per_slot: list[dict[str, dict[str, np.ndarray]]], agents: list[str]) -> dict[str, np.ndarray]:
-    keys = per_slot[0][agents[0]].keys()  # spatial, pose, pose_history; action_mask and hint when present
+    keys = per_slot[0][agents[0]].keys()  # spatial, pose, pose_history; action_mask and a planner's when present
     return {key: np.stack([obs[agent][key] for obs in per_slot for agent in agents]) for key in keys}
 
 
@@ -44,8 +46,9 @@ class BatchStep:
 
 class BatchedEnvs:
     def __init__(self, envs: list[ReconstructionEnv], base_seed: int = 0, worker_index: int = 0,
-                 reconstruction_metrics: bool = False, hint_planners: list | None = None):
-        """`hint_planners`: one per slot, each with reset(env, seed) and suggest(env) -> (N, A)."""
+                 reconstruction_metrics: bool = False, planners: list | None = None):
+        """`planners`: one per slot, each with reset(env, seed), observe(env) -> {key: (N, ...)} and
+        primitives(env, actions (N,)) -> (N,) (colmar.baselines.hints)."""
         if not envs:
             raise ValueError("BatchedEnvs needs at least one environment")
         agent_counts = {len(env.possible_agents) for env in envs}
@@ -59,8 +62,8 @@ class BatchedEnvs:
         self.reconstruction_metrics = reconstruction_metrics
         self.episode_returns = np.zeros((len(envs), len(self.agents)))
         self._last: list[dict] = [{}] * len(envs)
-        self.hint_planners = hint_planners
-        self._last_hints: list[np.ndarray | None] = [None] * len(envs)
+        self.planners = planners
+        self._last_planned: list[dict] = [{}] * len(envs)
         # Each slot's actions since its episode began (after the staggering steps): with the episode
         # counters, all it takes to rebuild the slot's exact state (`state`, `restore`).
         self.episode_actions: list[list[np.ndarray]] = [[] for _ in envs]
@@ -81,20 +84,27 @@ class BatchedEnvs:
         self.episode_returns[slot] = 0.0
         self.episode_actions[slot] = []
         observations, _ = self.envs[slot].reset(seed=seed)
-        if self.hint_planners:
-            self.hint_planners[slot].reset(self.envs[slot], seed)
+        if self.planners:
+            self.planners[slot].reset(self.envs[slot], seed)
         return observations
 
-    def _with_hints(self, slot: int, observations: dict) -> dict:
-        """Adds each agent's `hint`. An ended episode has no live agent to plan for: its final
-        observation carries the suggestion of its last step."""
-        if not self.hint_planners:
+    def _with_planner(self, slot: int, observations: dict) -> dict:
+        """Adds the slot planner's per-agent observations. An ended episode has no live agent to plan for:
+        its final observation carries those of its last step."""
+        if not self.planners:
             return observations
         env = self.envs[slot]
         if env.agents:
-            self._last_hints[slot] = self.hint_planners[slot].suggest(env)
-        hints = self._last_hints[slot]
-        return {agent: {**obs, "hint": hints[i]} for i, (agent, obs) in enumerate(observations.items())}
+            self._last_planned[slot] = self.planners[slot].observe(env)
+        planned = self._last_planned[slot]
+        return {agent: {**obs, **{key: value[i] for key, value in planned.items()}}
+                for i, (agent, obs) in enumerate(observations.items())}
+
+    def _env_step(self, slot: int, actions: np.ndarray):
+        """Step slot `slot` with the policy's (N,) `actions`, through its planner when it has one."""
+        env = self.envs[slot]
+        primitives = self.planners[slot].primitives(env, actions) if self.planners else actions
+        return env.step(dict(zip(self.agents, np.asarray(primitives).tolist())))
 
     def reset(self, stagger: bool = True) -> dict[str, np.ndarray]:
         """Reset every slot. With `stagger`, slot k first runs k * budget / S random steps so
@@ -111,7 +121,7 @@ class BatchedEnvs:
             rng = np.random.default_rng(episode_seed(self.base_seed, self.worker_index, slot, 0, STAGGER_STREAM))
             for _ in range(slot * env.config.budget // (self.num_slots + 1)):
                 self._last[slot] = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})[0]
-        self._last[slot] = self._with_hints(slot, self._last[slot])
+        self._last[slot] = self._with_planner(slot, self._last[slot])
 
     def state(self) -> dict:
         """What `restore` needs to put every slot back where it is now: episode counters, returns and the
@@ -131,16 +141,15 @@ class BatchedEnvs:
             if count == 1:  # still the first episode, which began with the staggering steps
                 self._start_first_episode(slot)
             else:
-                self._last[slot] = self._with_hints(slot, self._reset_slot(slot))
+                self._last[slot] = self._with_planner(slot, self._reset_slot(slot))
             if on_episode_start:
                 on_episode_start(slot)
-            env = self.envs[slot]
             for actions in state["episode_actions"][slot]:
                 if before_step:
                     before_step(slot)
-                observations = env.step(dict(zip(self.agents, actions)))[0]
+                observations = self._env_step(slot, np.asarray(actions, np.int64))[0]
                 self.episode_actions[slot].append(np.asarray(actions, np.int64))
-                self._last[slot] = self._with_hints(slot, observations)
+                self._last[slot] = self._with_planner(slot, observations)
             self.episode_returns[slot] = state["episode_returns"][slot]
         return stack_observations(self._last, self.agents)
 
@@ -153,9 +162,9 @@ class BatchedEnvs:
         coverage, frontier = np.zeros(self.num_slots), np.zeros(self.num_slots)
         result = BatchStep({}, rewards, terminated, truncated, terms, coverage, frontier)
         for slot, env in enumerate(self.envs):
-            observations, reward, term, trunc, infos = env.step(dict(zip(self.agents, actions[slot].tolist())))
+            observations, reward, term, trunc, infos = self._env_step(slot, actions[slot])
             self.episode_actions[slot].append(actions[slot].astype(np.int64))
-            observations = self._with_hints(slot, observations)
+            observations = self._with_planner(slot, observations)
             for i, agent in enumerate(self.agents):
                 rewards[slot, i], terminated[slot, i], truncated[slot, i] = reward[agent], term[agent], trunc[agent]
                 terms[slot, i] = [infos[agent]["reward_terms"][name] for name in REWARD_TERMS]
@@ -168,7 +177,7 @@ class BatchedEnvs:
                 episode.update(episode_reward=float(self.episode_returns[slot].mean()),
                                frontier_ratio=infos[self.agents[0]]["frontier_ratio"], slot=slot)
                 result.finished_episodes.append(episode)
-                observations = self._with_hints(slot, self._reset_slot(slot))
+                observations = self._with_planner(slot, self._reset_slot(slot))
             self._last[slot] = observations
         result.observations = stack_observations(self._last, self.agents)
         return result

@@ -4,8 +4,8 @@ Optional: `pip install 'colmar[rllib]'` (RLlib of COLMAR's Ray version). Three p
 
 - `ColmarMultiAgentEnv`: `ReconstructionEnv` of a COLMAR experiment config as an RLlib `MultiAgentEnv`:
   seeded episodes (episode k of env runner w, sub-env v is seeded as in `colmar train`), a fixed agent
-  order, every agent mapped to the one shared module `SHARED_POLICY`, and the planner's `hint` when
-  `policy.hint` asks for it.
+  order, every agent mapped to the one shared module `SHARED_POLICY`, and the policy's planner when it has
+  one (`policy.hint`'s `hint`; `policy.actions: frontier-goals`' goal choices, which the planner drives).
 - `ColmarRLModule`: `ColmarPolicy` as a `TorchRLModule` with the value-function API, on the env's dict
   observations as they are (no flattening).
 - `ppo_config`: the COLMAR config's hyper-parameters as an RLlib `PPOConfig`; `export_rllib_policy`
@@ -33,7 +33,7 @@ from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.env.multi_agent_env import MultiAgentEnv
 from ray.tune.registry import register_env
 
-from colmar.baselines.hints import PlannerHints
+from colmar.baselines.hints import slot_planner
 from colmar.config import from_dict, to_dict
 from colmar.env import ReconstructionEnv
 from colmar.env.batched import episode_seed
@@ -60,13 +60,14 @@ class ColmarMultiAgentEnv(MultiAgentEnv):
         self.env = ReconstructionEnv(parse_scene_specs(self.experiment.scenes.train), self.experiment.env)
         self.worker_index = int(getattr(env_config, "worker_index", 0))
         self.vector_index = int(getattr(env_config, "vector_index", 0))
-        self.hints = PlannerHints(self.experiment.policy.hint) if self.experiment.policy.hint != "none" else None
+        self.planner = slot_planner(self.experiment.policy)
         self.possible_agents = list(self.env.possible_agents)
         self.agents = []
         observation = self.env.observation_space(self.possible_agents[0])
         action = self.env.action_space(self.possible_agents[0])
-        if self.hints:
-            observation = spaces.Dict({**observation.spaces, "hint": spaces.Box(0.0, 1.0, (action.n,), np.float32)})
+        if self.planner:
+            observation = spaces.Dict({**observation.spaces, **self.planner.observation_spaces(action.n)})
+            action = spaces.Discrete(self.planner.num_actions(action.n))
         self.observation_spaces = {agent: observation for agent in self.possible_agents}
         self.action_spaces = {agent: action for agent in self.possible_agents}
         self._base_seed, self._episodes = self.experiment.train.seed, 0
@@ -77,25 +78,29 @@ class ColmarMultiAgentEnv(MultiAgentEnv):
         episode = episode_seed(self._base_seed, self.worker_index, self.vector_index, self._episodes)
         self._episodes += 1
         observations, infos = self.env.reset(seed=episode, options=options)
-        if self.hints:
-            self.hints.reset(self.env, episode)
+        if self.planner:
+            self.planner.reset(self.env, episode)
         self.agents = list(self.env.agents)
-        return self._with_hints(observations), infos
+        return self._with_planner(observations), infos
 
     def step(self, action_dict: dict):
+        if self.planner:
+            chosen = self.planner.primitives(self.env, np.array([action_dict[agent] for agent in self.env.agents]))
+            action_dict = dict(zip(self.env.agents, np.asarray(chosen).tolist()))
         observations, rewards, terminated, truncated, infos = self.env.step(action_dict)
         self.agents = list(self.env.agents)
         terminated["__all__"] = all(terminated.values())
         truncated["__all__"] = all(truncated.values())
-        return self._with_hints(observations), rewards, terminated, truncated, infos
+        return self._with_planner(observations), rewards, terminated, truncated, infos
 
-    def _with_hints(self, observations: dict) -> dict:
-        """Adds each agent's `hint`; an ended episode's last observation carries its last step's."""
-        if not self.hints:
+    def _with_planner(self, observations: dict) -> dict:
+        """Adds the planner's per-agent observations; an ended episode's last observation carries its last step's."""
+        if not self.planner:
             return observations
         if self.env.agents:
-            self._last_hints = self.hints.suggest(self.env)
-        return {agent: {**obs, "hint": self._last_hints[i]} for i, (agent, obs) in enumerate(observations.items())}
+            self._last_planned = self.planner.observe(self.env)
+        return {agent: {**obs, **{key: value[i] for key, value in self._last_planned.items()}}
+                for i, (agent, obs) in enumerate(observations.items())}
 
 
 class ColmarRLModule(TorchRLModule, ValueFunctionAPI):

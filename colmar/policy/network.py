@@ -10,6 +10,12 @@ joins the vector token's input and adds a learned prior to the logits (`hint_ini
 primitive at initialisation), so the policy can learn to follow the planner where it pays and deviate
 where it does not.
 
+With `actions: frontier-goals` the actions are the frontier planner's top-K candidate goals instead of
+primitives (colmar.baselines.hints.FrontierGoals): each candidate's features (K, F) are scored against h by
+a pointer head, logit_k = w . relu(Q h + E f_k) + b_k (b starts at `hint_init` on the planner's own choice,
+0 elsewhere), invalid goals masked out (`goal_mask`); the flattened candidates also join the vector token,
+so the critic sees them too.
+
 One set of parameters serves every agent of every environment: the batch
 dimension is (environments x agents). The GRU runs over the pose window only
 and keeps no state between steps. The input ablations zero the masked channels
@@ -25,6 +31,7 @@ from torch import nn
 from torch.distributions import Categorical
 
 from colmar.config import option
+from colmar.baselines.hints import GOAL_FEATURES
 from colmar.env.observations import GLOBAL_CHANNELS, LOCAL_CHANNELS, NUM_SPATIAL_CHANNELS, POSE_SIZE, TEAMMATE_CHANNEL
 
 
@@ -41,8 +48,14 @@ class PolicyConfig:
     hint: str = option("none", "a map-only planner's suggested primitive as an extra input (the planner reads "
                                "the team map, never ground truth; the policy learns when to follow it)",
                        choices=("none", "frontier", "greedy"))
-    hint_init: float = option(3.0, "initial logit bonus of the suggested primitive: at 3 with 10 primitives the "
-                                   "untrained policy follows the planner 69 % of the time", low=0.0, high=20.0)
+    hint_init: float = option(3.0, "initial logit bonus of the suggested primitive (with actions: frontier-goals, "
+                                   "of the planner's own goal): at 3 with 10 primitives the untrained policy "
+                                   "follows the planner 69 % of the time; with 4 goals, 87 %", low=0.0, high=20.0)
+    actions: str = option("primitives", "what the policy picks: a motion primitive each step, or (frontier-goals) "
+                                        "which of the frontier planner's top goal_candidates clusters each agent "
+                                        "heads for whenever the planner replans; the planner drives there",
+                          choices=("primitives", "frontier-goals"))
+    goal_candidates: int = option(4, "candidate goals per decision (actions: frontier-goals)", low=2, high=16)
 
 
 def _channel_mask(inputs: str) -> torch.Tensor:
@@ -75,8 +88,11 @@ class ColmarPolicy(nn.Module):
                                  _init(nn.Linear(channels * size * size, config.hidden_size), 2 ** 0.5), nn.ReLU())
         self.gru = nn.GRU(POSE_SIZE, config.gru_size, batch_first=True)
         hint_size = num_actions if config.hint != "none" else 0
+        self.goals = config.actions == "frontier-goals"
+        goal_size = num_actions * (GOAL_FEATURES + 1) if self.goals else 0
         self.vector_mlp = nn.Sequential(
-            _init(nn.Linear(config.gru_size + POSE_SIZE + hint_size, config.hidden_size), 2 ** 0.5), nn.ReLU())
+            _init(nn.Linear(config.gru_size + POSE_SIZE + hint_size + goal_size, config.hidden_size), 2 ** 0.5),
+            nn.ReLU())
         self.hint_prior = nn.Linear(num_actions, num_actions, bias=False) if hint_size else None
         if self.hint_prior is not None:
             with torch.no_grad():
@@ -88,7 +104,15 @@ class ColmarPolicy(nn.Module):
                                                    batch_first=True, norm_first=True)
         self.fusion = nn.TransformerEncoder(encoder_layer, config.transformer_layers, enable_nested_tensor=False)
         self.fusion_norm = nn.LayerNorm(config.hidden_size)
-        self.actor = _init(nn.Linear(config.hidden_size, num_actions), 0.01)
+        if self.goals:
+            self.goal_query = _init(nn.Linear(config.hidden_size, config.hidden_size), 1.0)
+            self.goal_key = _init(nn.Linear(GOAL_FEATURES, config.hidden_size), 1.0)
+            self.goal_score = _init(nn.Linear(config.hidden_size, 1), 0.01)
+            self.goal_bias = nn.Parameter(torch.zeros(num_actions))
+            with torch.no_grad():
+                self.goal_bias[0] = config.hint_init
+        else:
+            self.actor = _init(nn.Linear(config.hidden_size, num_actions), 0.01)
         self.critic = _init(nn.Linear(config.hidden_size, 1), 1.0)
         self.register_buffer("channel_mask", _channel_mask(config.inputs), persistent=False)
 
@@ -101,6 +125,9 @@ class ColmarPolicy(nn.Module):
         vector = [last_hidden[-1], observations["pose"]]
         if self.hint_prior is not None:
             vector.append(self._hint(observations))
+        if self.goals:
+            features, mask = self._goals(observations)
+            vector += [features.flatten(1), mask]
         h_vec = self.vector_mlp(torch.cat(vector, dim=-1))
         tokens = torch.stack([h_sp, h_vec], dim=1)
         tokens = torch.cat([self.cls_token.expand(len(tokens), -1, -1), tokens], dim=1) + self.modality_embedding
@@ -112,8 +139,20 @@ class ColmarPolicy(nn.Module):
                              "(colmar.baselines.hints.PlannerHints)")
         return observations["hint"]
 
+    def _goals(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """The candidates' features (B, K, F) and mask (B, K)."""
+        if "goal_features" not in observations:
+            raise ValueError("policy.actions: frontier-goals needs the planner's 'goal_features' and 'goal_mask' "
+                             "observations (colmar.baselines.hints.FrontierGoals)")
+        return observations["goal_features"], observations["goal_mask"]
+
     def policy_logits(self, h: torch.Tensor, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        """Logits (B, A) from fused features h (B, hidden): the actor, the hint's prior, the action mask."""
+        """Logits (B, A) from fused features h (B, hidden): the actor (or the goal pointer), the hint's prior,
+        the action mask."""
+        if self.goals:
+            features, mask = self._goals(observations)
+            scores = self.goal_score(torch.relu(self.goal_query(h)[:, None] + self.goal_key(features)))
+            return (scores.squeeze(-1) + self.goal_bias).masked_fill(mask < 0.5, -1e9)
         logits = self.actor(h)
         if self.hint_prior is not None:
             logits = logits + self.hint_prior(self._hint(observations))

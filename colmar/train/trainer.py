@@ -134,6 +134,9 @@ class Trainer:
         if config.teacher.deviation_weight and config.policy.hint == "none":
             raise ConfigError("teacher.deviation_weight > 0 needs policy.hint: the reward is for leaving the "
                               "planner's hint")
+        if config.policy.actions == "frontier-goals" and config.teacher.method != "none":
+            raise ConfigError(f"teacher.method: {config.teacher.method} gives primitives; policy.actions: "
+                              "frontier-goals picks goals (use teacher.method: none)")
         self.learner = Learner(build_policy(config), self.ppo, self.device, seed=config.train.seed,
                                total_updates=config.train.iterations)
         self.iteration, self.env_steps = 0, 0
@@ -217,6 +220,11 @@ class Trainer:
         if "hint" in fragments[0].observations:  # policy.hint: how often the sampled action was the planner's
             followed = np.concatenate([(f.actions == f.observations["hint"].argmax(-1)).ravel() for f in fragments])
             metrics["hint_follow_rate"] = float(np.mean(followed))
+        if "goal_mask" in fragments[0].observations:  # policy.actions: frontier-goals: the decisions taken
+            decisions = np.concatenate([(f.observations["goal_mask"].sum(-1) > 1).ravel() for f in fragments])
+            actions = np.concatenate([f.actions.ravel() for f in fragments])
+            metrics["goal_decision_rate"] = float(decisions.mean())
+            metrics["goal_own_choice_rate"] = float((actions[decisions] == 0).mean()) if decisions.any() else None
         if fragments[0].deviation_gains is not None:  # teacher.deviation_weight: what leaving the hint gained
             gains = np.concatenate([f.deviation_gains.ravel() for f in fragments])
             metrics["reward_deviation"] = self.config.teacher.deviation_weight * float(gains.mean())
