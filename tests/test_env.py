@@ -19,6 +19,7 @@ from tests.conftest import shared_scene
 SMALL = EnvConfig(num_agents=2, budget=12, sensor=SensorConfig(width=32, height=32),
                   observation=ObservationConfig(map_size=32))
 ONE_ROOM = "procedural:3:rooms=1"
+TWO_ROOMS = "procedural:3:rooms=2"
 
 
 def test_pettingzoo_parallel_api():
@@ -283,6 +284,57 @@ def test_following_the_frontier_hint_replays_the_frontier_baseline():
         reference_observations, *_ = env.step(expected)
         observations = batch.step(hint.argmax(1)).observations
     np.testing.assert_array_equal(batch.envs[0].poses, env.poses)
+
+
+def test_always_taking_the_planners_own_goal_replays_the_frontier_baseline():
+    """policy.actions: frontier-goals with action 0 at every decision is the frontier planner itself (one agent:
+    no teammate's goal changes between the observation's ranking and the step)."""
+    from colmar.baselines import make_policy
+    from colmar.baselines.hints import FrontierGoals
+
+    config = EnvConfig(**{**SMALL.__dict__, "num_agents": 1, "budget": 80})
+    batch = BatchedEnvs([ReconstructionEnv(TWO_ROOMS, config)], base_seed=3, planners=[FrontierGoals(4)])
+    observations = batch.reset()
+    env = ReconstructionEnv(TWO_ROOMS, config)
+    env.reset(seed=batch.episode_seeds[0])
+    frontier = make_policy("frontier")
+    frontier.reset(env, batch.episode_seeds[0])
+    decisions = 0
+    for _ in range(config.budget - 1):
+        mask = observations["goal_mask"]
+        assert mask.shape == (1, 4) and mask[0, 0] == 1
+        decisions += int(mask.sum() > 1)
+        env.step(frontier.act(env, None))
+        observations = batch.step(np.zeros(1, np.int64)).observations
+        np.testing.assert_array_equal(batch.envs[0].poses, env.poses)
+    assert decisions >= 3  # several real choices were on offer and the planner's own was taken
+
+
+def test_a_chosen_goal_is_the_one_the_agent_heads_for():
+    from colmar.baselines.hints import GOAL_FEATURES, FrontierGoals
+
+    env = ReconstructionEnv(ONE_ROOM, SMALL)
+    env.reset(seed=5)
+    goals = FrontierGoals(4)
+    goals.reset(env, 5)
+    planned = goals.observe(env)
+    for _ in range(SMALL.budget - 1):  # on to agent 0's first decision between several clusters
+        if planned["goal_mask"][0].sum() >= 2:
+            break
+        env.step(dict(zip(env.agents, goals.primitives(env, np.zeros(2, np.int64)).tolist())))
+        planned = goals.observe(env)
+    features, mask = planned["goal_features"], planned["goal_mask"]
+    assert features.shape == (2, 4, GOAL_FEATURES) and mask.shape == (2, 4)
+    assert mask[0].sum() >= 2, "agent 0 chose between several clusters within the episode"
+    np.testing.assert_array_equal(features[0, :, 0], mask[0])  # at a decision the first feature says valid
+    assert features[0, 0, 1] == pytest.approx(1.0)  # utilities relative to the planner's own choice
+    ranking = goals._rankings[0]
+    last = int(mask[0].sum()) - 1
+    with pytest.raises(ValueError, match="chose goal 4 of"):
+        goals.primitives(env, np.array([4, 0]))
+    goals.primitives(env, np.array([last, 0]))
+    assert goals.planner._plans[0].goal == ranking.nearest[ranking.targets[last]]
+    assert ranking.targets[last] != ranking.targets[0]
 
 
 def test_a_coarser_gain_grid_keeps_the_rewards_and_changes_nothing_else():

@@ -65,3 +65,30 @@ def test_a_planner_hint_starts_as_a_logit_bonus_and_is_required():
     del obs["hint"]
     with pytest.raises(ValueError, match="'hint' observation"):
         model(obs)
+
+
+def test_goal_actions_score_the_valid_candidates_and_start_near_the_planners_choice():
+    from colmar.baselines.hints import GOAL_FEATURES
+
+    torch.manual_seed(0)
+    model = ColmarPolicy(PolicyConfig(**SMALL, actions="frontier-goals", hint_init=3.0), 32, 8, 4)
+    obs = observations(400)
+    obs["goal_features"] = torch.rand(400, 4, GOAL_FEATURES) * 2 - 1
+    obs["goal_mask"] = torch.ones(400, 4)
+    obs["goal_mask"][200:, 2:] = 0  # half the decisions have two candidates only
+    obs["goal_mask"][300:, 1:] = 0  # and a quarter none but the planner's own: a forced "keep going"
+    actions, logprobs, values = model.act(obs, torch.Generator().manual_seed(0))
+    assert values.shape == (400,) and (actions[200:] < 2).all() and (actions[300:] == 0).all()
+    assert torch.equal(logprobs[300:], torch.zeros(100))  # a forced action costs PPO nothing
+    with torch.no_grad():
+        own = torch.softmax(model(obs)[0], -1)[:, 0]
+    assert own[:200].mean().item() == pytest.approx(0.87, abs=0.02)  # e^3 / (e^3 + 3)
+    assert own[200:300].mean().item() == pytest.approx(0.95, abs=0.02)  # e^3 / (e^3 + 1)
+    # each candidate is scored from its own features
+    changed = {key: value.clone() for key, value in obs.items()}
+    changed["goal_features"][:, 3] += 1.0
+    logits, changed_logits = model(obs)[0], model(changed)[0]
+    assert not torch.allclose(logits[:200, 3], changed_logits[:200, 3])
+    del obs["goal_features"]
+    with pytest.raises(ValueError, match="'goal_features'"):
+        model(obs)

@@ -51,6 +51,22 @@ def test_the_env_passes_rllib_and_pettingzoo_checks_with_seeded_repeatable_episo
     assert set(env.observation_spaces["agent_0"].spaces) == {"spatial", "pose", "pose_history", "hint"}
 
 
+def test_a_goal_policys_env_offers_goals_and_steps_through_the_planner():
+    from ray.rllib.utils.pre_checks.env import check_multiagent_environments
+
+    from colmar.config import to_dict
+    from colmar.integrations.rllib import ColmarMultiAgentEnv
+
+    env = ColmarMultiAgentEnv({"experiment": to_dict(ci_experiment("policy.actions=frontier-goals"))})
+    check_multiagent_environments(env)
+    assert env.action_spaces["agent_0"].n == 4
+    assert {"goal_features", "goal_mask"} <= set(env.observation_spaces["agent_0"].spaces)
+    observations, _ = env.reset(seed=7)
+    for _ in range(3):  # the planner's own goal at every decision: the planner drives
+        observations, *_ = env.step({agent: 0 for agent in env.agents})
+    assert observations["agent_0"]["goal_mask"][0] == 1.0
+
+
 def test_two_rllib_ppo_iterations_then_colmar_evaluate_runs_the_exported_policy(tmp_path):
     import ray
     import torch

@@ -1,6 +1,7 @@
 """Configs, the single-process training loop, checkpoints, resume and W&B offline files."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -203,8 +204,9 @@ def assert_same_learning(resumed_rows, uninterrupted_rows):
                 (straight["iteration"], key)
 
 
-@pytest.mark.parametrize("overrides", [(), ("teacher.method=frontier", "policy.hint=greedy")],
-                         ids=["plain", "hint-and-teacher"])
+@pytest.mark.parametrize("overrides", [(), ("teacher.method=frontier", "policy.hint=greedy"),
+                                       ("policy.actions=frontier-goals",)],
+                         ids=["plain", "hint-and-teacher", "goals"])
 def test_a_resumed_run_continues_exactly_as_an_uninterrupted_one(tmp_path, overrides):
     # Episodes span iterations (T = 12, fragments of 16 steps over 2 slots): a resume lands mid-episode.
     config = ci_config("train.iterations=4", "train.checkpoint_every=2", "train.learner_threads=1", "env.budget=12",
@@ -452,3 +454,29 @@ def test_the_deviation_reward_needs_the_planner_hint(tmp_path):
     rows = Trainer(ci_config("policy.hint=frontier", "teacher.deviation_weight=1", "train.iterations=1"),
                    tmp_path / "hinted").run(show_progress=False)
     assert np.isfinite(rows[0]["reward_deviation"]) and "stage_ms/deviation" in rows[0]
+
+
+def test_a_goal_policy_logs_its_decisions_and_its_checkpoint_drives_the_planner(tmp_path):
+    """policy.actions: frontier-goals end to end: trained, logged, and run from its checkpoint; one agent with a
+    prior of 20 on the planner's own goal replays the frontier baseline's episode."""
+    from colmar.rollout import run_episode
+    from colmar.train.rollouts import build_policy
+
+    config = ci_config("policy.actions=frontier-goals", "policy.hint_init=20", "env.num_agents=1",
+                       "train.iterations=2", "train.checkpoint_every=2")
+    rows = Trainer(config, tmp_path / "goals").run(show_progress=False)
+    assert all(0 < row["goal_decision_rate"] < 1 and row["goal_own_choice_rate"] == 1.0 for row in rows)
+    assert build_policy(config).num_actions == 4
+    episode_config = replace(config.env, budget=30)
+    learned = run_episode(f"ckpt:{ckpt.latest_checkpoint(tmp_path / 'goals')}", config.scenes.eval, episode_config, 0)
+    frontier = run_episode("frontier", config.scenes.eval, episode_config, 0)
+    assert learned["coverage"] == frontier["coverage"] and learned["steps"] == frontier["steps"]
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (("teacher.method=oracle",), "teacher.method: oracle gives primitives"),
+    (("policy.hint=frontier",), "takes no policy.hint"),
+    (("policy.action_masking=true", "env.action_mask=true"), "takes no policy.action_masking")])
+def test_goal_actions_refuse_what_picks_primitives(tmp_path, overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        Trainer(ci_config("policy.actions=frontier-goals", *overrides), tmp_path / "run")
