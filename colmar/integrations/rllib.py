@@ -85,8 +85,11 @@ class ColmarMultiAgentEnv(MultiAgentEnv):
 
     def step(self, action_dict: dict):
         if self.planner:
-            chosen = self.planner.primitives(self.env, np.array([action_dict[agent] for agent in self.env.agents]))
-            action_dict = dict(zip(self.env.agents, np.asarray(chosen).tolist()))
+            actions = np.array([action_dict[agent] for agent in self.env.agents])
+            mask = self._last_planned.get("goal_mask")
+            if mask is not None:  # RLlib's env check samples all of Discrete(K): a goal not on offer keeps the planner's
+                actions = np.where(mask[np.arange(len(actions)), actions] > 0.5, actions, 0)
+            action_dict = dict(zip(self.env.agents, self.planner.primitives(self.env, actions).tolist()))
         observations, rewards, terminated, truncated, infos = self.env.step(action_dict)
         self.agents = list(self.env.agents)
         terminated["__all__"] = all(terminated.values())
