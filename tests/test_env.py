@@ -333,7 +333,7 @@ def test_a_chosen_goal_is_the_one_the_agent_heads_for():
     with pytest.raises(ValueError, match="chose goal 4 of"):
         goals.primitives(env, np.array([4, 0]))
     goals.primitives(env, np.array([last, 0]))
-    assert goals.planner._plans[0].goal == ranking.nearest[ranking.targets[last]]
+    assert goals.planner.goal(0) == ranking.nearest[ranking.targets[last]]
     assert ranking.targets[last] != ranking.targets[0]
 
 

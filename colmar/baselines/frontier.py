@@ -213,6 +213,10 @@ class FrontierPolicy:
         self._grid = env.scene.grid
         self._border = None
 
+    def goal(self, index: int) -> int | None:
+        """The flat cell agent `index` is heading for (None: no goal)."""
+        return self._plans[index].goal
+
     # ------------------------------------------------------------------ planning
     def _penalty(self, env) -> np.ndarray:
         """Per-cell path cost factor: BORDER_PENALTY next to the flight volume's edge, where moves get blocked."""

@@ -104,8 +104,7 @@ class FrontierGoals:
         delta = points - pose[:3]
         cos, sin = np.cos(pose[3]), np.sin(pose[3])
         teammates = [other for other in range(len(env.agents)) if other != index]
-        teammate_goals = [self.planner._plans[other].goal for other in teammates
-                          if self.planner._plans[other].goal is not None]
+        teammate_goals = [self.planner.goal(other) for other in teammates if self.planner.goal(other) is not None]
 
         def nearest_distance(others: np.ndarray) -> np.ndarray:
             if len(others) == 0:
