@@ -14,6 +14,8 @@ PANELS = (("entropy", "policy entropy"), ("episode_reward_mean", "mean episode r
 # Drawn too when the run had a teacher (teacher.method != none).
 TEACHER_PANELS = (("teacher_prob", "policy's probability of the teacher's action"),
                   ("distill_weight", "distillation weight"))
+# Drawn too when the run's actions were goals (policy.actions: frontier-goals).
+GOAL_PANELS = (("goal_own_choice_rate", "share of decisions taking the planner's goal"),)
 
 
 def read_metrics(run_dir: str | Path) -> list[dict]:
@@ -51,7 +53,8 @@ def plot_training(run_dir: str | Path, out: str | Path | None = None, window: in
 
     rows = read_metrics(run_dir)
     iterations = np.array([row["iteration"] for row in rows])
-    panels = PANELS + (TEACHER_PANELS if any("teacher_prob" in row for row in rows) else ())
+    panels = PANELS + (TEACHER_PANELS if any("teacher_prob" in row for row in rows) else ()) + \
+        (GOAL_PANELS if any("goal_own_choice_rate" in row for row in rows) else ())
     figure, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4))
     for axis, (key, title) in zip(axes, panels):
         values = np.array([np.nan if row.get(key) is None else row[key] for row in rows], dtype=float)

@@ -459,6 +459,8 @@ def test_the_deviation_reward_needs_the_planner_hint(tmp_path):
 def test_a_goal_policy_logs_its_decisions_and_its_checkpoint_drives_the_planner(tmp_path):
     """policy.actions: frontier-goals end to end: trained, logged, and run from its checkpoint; one agent with a
     prior of 20 on the planner's own goal replays the frontier baseline's episode."""
+    from matplotlib import pyplot as plt
+
     from colmar.rollout import run_episode
     from colmar.train.rollouts import build_policy
 
@@ -467,6 +469,12 @@ def test_a_goal_policy_logs_its_decisions_and_its_checkpoint_drives_the_planner(
     rows = Trainer(config, tmp_path / "goals").run(show_progress=False)
     assert all(0 < row["goal_decision_rate"] < 1 and row["goal_own_choice_rate"] == 1.0 for row in rows)
     assert build_policy(config).num_actions == 4
+    plain = tmp_path / "plain"  # the same rows without the goal keys: one panel fewer
+    plain.mkdir()
+    (plain / "metrics.jsonl").write_text("".join(json.dumps({k: v for k, v in row.items() if not k.startswith("goal_")})
+                                                 + "\n" for row in rows))
+    width = {name: plt.imread(plot_training(tmp_path / name)).shape[1] for name in ("goals", "plain")}
+    assert width["goals"] == pytest.approx(width["plain"] * 5 / 4, rel=0.02)
     episode_config = replace(config.env, budget=30)
     learned = run_episode(f"ckpt:{ckpt.latest_checkpoint(tmp_path / 'goals')}", config.scenes.eval, episode_config, 0)
     frontier = run_episode("frontier", config.scenes.eval, episode_config, 0)
