@@ -337,6 +337,31 @@ def test_a_chosen_goal_is_the_one_the_agent_heads_for():
     assert ranking.targets[last] != ranking.targets[0]
 
 
+def test_the_gt_goal_chooser_takes_the_candidate_whose_goal_view_sees_most():
+    from colmar.baselines.hints import FrontierGoals
+    from colmar.baselines.oracle import goal_view_choices, newly_visible, unseen_samples
+
+    config = EnvConfig(**{**SMALL.__dict__, "num_agents": 1, "budget": 40})
+    env = ReconstructionEnv(TWO_ROOMS, config)
+    env.reset(seed=2)
+    goals = FrontierGoals(4)
+    goals.reset(env, 2)
+    chosen = []
+    for _ in range(config.budget - 1):
+        goals.observe(env)
+        choice = goal_view_choices(env, goals)
+        views = goals.candidate_views(env)
+        if 0 in views and len(views[0]) > 1:
+            points, _ = unseen_samples(env.coverage, 30_000)
+            counts = newly_visible(env, views[0], points).sum(axis=1)
+            assert counts[choice[0]] == counts.max()
+            chosen.append(int(choice[0]))
+        else:
+            assert choice[0] == 0  # no decision: keep going
+        env.step(dict(zip(env.agents, goals.primitives(env, choice).tolist())))
+    assert chosen and any(chosen), "several decisions, and the GT chooser left the planner's goal at least once"
+
+
 def test_a_coarser_gain_grid_keeps_the_rewards_and_changes_nothing_else():
     """reward.gain_stride renders d_before/d_after on a coarser grid: the same moves give the same poses and
     observations, and coverage terms within a few hundredths of the exact (stride 1) ones."""

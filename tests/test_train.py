@@ -482,9 +482,23 @@ def test_a_goal_policy_logs_its_decisions_and_its_checkpoint_drives_the_planner(
 
 
 @pytest.mark.parametrize("overrides, message", [
-    (("teacher.method=oracle",), "teacher.method: oracle gives primitives"),
+    (("teacher.method=frontier",), "teacher.method: frontier gives primitives"),
     (("policy.hint=frontier",), "takes no policy.hint"),
     (("policy.action_masking=true", "env.action_mask=true"), "takes no policy.action_masking")])
 def test_goal_actions_refuse_what_picks_primitives(tmp_path, overrides, message):
     with pytest.raises(ConfigError, match=message):
         Trainer(ci_config("policy.actions=frontier-goals", *overrides), tmp_path / "run")
+
+
+def test_a_goal_policys_teacher_is_the_gt_goal_chooser_on_its_own_candidates(tmp_path):
+    from colmar.train.rollouts import RolloutCollector
+
+    collector = RolloutCollector(ci_config("policy.actions=frontier-goals", "teacher.method=oracle"))
+    fragment = collector.collect(16)
+    mask = fragment.observations["goal_mask"]
+    teacher = fragment.teacher_actions
+    assert np.take_along_axis(mask, teacher[..., None], axis=-1).all()  # always a goal on offer
+    assert (teacher[mask.sum(-1) == 1] == 0).all() and (mask.sum(-1) > 1).any()
+    rows = Trainer(ci_config("policy.actions=frontier-goals", "teacher.method=oracle", "train.iterations=1"),
+                   tmp_path / "kickstarted").run(show_progress=False)
+    assert 0 < rows[0]["teacher_prob"] <= 1 and rows[0]["distill_weight"] == 1.0

@@ -306,9 +306,9 @@ class FrontierPolicy:
         path_cells = np.array(chain[::-1])
         plan.goal = goal
         plan.path = grid.origin + (np.column_stack(np.unravel_index(path_cells, grid.shape)) + 0.5) * grid.cell_size
-        plan.view_target = self._view_target(env, ranking.labels, target, goal)
+        plan.view_target = self.view_target(env, ranking.labels, target, goal)
 
-    def _view_target(self, env, labels: np.ndarray, target: int, goal: int) -> np.ndarray:
+    def view_target(self, env, labels: np.ndarray, target: int, goal: int) -> np.ndarray:
         """Centroid of the unknown flight cells next to cluster `target` of `labels`, near the goal (else all of
         them)."""
         grid = env.scene.grid

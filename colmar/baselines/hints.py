@@ -128,6 +128,25 @@ class FrontierGoals:
         ]
         return np.clip(np.column_stack(columns), -2.0, 2.0)
 
+    def candidate_views(self, env) -> dict[int, np.ndarray]:
+        """For each replanning agent with candidates, the (K', 5) pose of each candidate's goal view: at the goal
+        cell, facing the planner's view target (its pitch clipped as the env's). Read only by privileged
+        teachers (colmar.baselines.oracle.goal_view_choices)."""
+        grid, views = env.scene.grid, {}
+        max_pitch = np.deg2rad(env.config.max_pitch_deg)
+        for index, ranking in self._rankings.items():
+            if ranking is None:
+                continue
+            poses = []
+            for target in ranking.targets[:self.num_candidates]:
+                goal = int(ranking.nearest[target])
+                point = grid.origin + (np.array(np.unravel_index(goal, grid.shape)) + 0.5) * grid.cell_size
+                delta = self.planner.view_target(env, ranking.labels, int(target), goal) - point
+                pitch = np.clip(np.arctan2(delta[2], np.hypot(delta[0], delta[1])), -max_pitch, max_pitch)
+                poses.append([*point, np.arctan2(delta[1], delta[0]), pitch])
+            views[index] = np.array(poses)
+        return views
+
     def primitives(self, env, actions: np.ndarray) -> np.ndarray:
         """The primitives of the coming step, each replanning agent heading for the candidate it chose."""
         choices = {index: int(actions[index]) for index in self._rankings}

@@ -13,6 +13,10 @@ and ties are handled as in `greedy`.
 
 `deviation_gains` is the same count for two views per agent, the primitive taken and
 the planner's hint: the privileged reward of `teacher.deviation_weight` in training.
+`goal_view_choices` is the same greedy rule over goals: of each replanning agent's
+candidate clusters (`FrontierGoals`), the one whose view at the goal, facing the
+planner's view target, newly sees the most: the teacher of a goal policy
+(`teacher.method: oracle` with `policy.actions: frontier-goals`).
 """
 
 from __future__ import annotations
@@ -75,6 +79,23 @@ def deviation_gains(env, actions: np.ndarray, hints: np.ndarray, max_samples: in
         taken, suggested = newly_visible(env, candidates, points).sum(axis=1)
         gains[agent_index] = (int(taken) - int(suggested)) * points_per_sample
     return gains
+
+
+def goal_view_choices(env, goals, max_samples: int = 30_000) -> np.ndarray:
+    """(N,) for the state `goals.observe(env)` last saw: each replanning agent's candidate (index into its
+    ranking) whose goal view newly sees the most unseen GT samples; agents in turn, samples an earlier agent's
+    chosen view sees not counted again; ties and agents without a decision take 0, the planner's own choice."""
+    choices = np.zeros(len(env.agents), np.int64)
+    decisions = {index: poses for index, poses in goals.candidate_views(env).items() if len(poses) > 1}
+    if not decisions:
+        return choices
+    points, _ = unseen_samples(env.coverage, max_samples)
+    available = np.ones(len(points), dtype=bool)
+    for index, poses in decisions.items():
+        seen = newly_visible(env, poses, points) & available
+        choices[index] = int(np.argmax(seen.sum(axis=1)))
+        available &= ~seen[choices[index]]
+    return choices
 
 
 class OraclePolicy:

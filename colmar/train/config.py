@@ -68,7 +68,8 @@ class TeacherConfig:
 
     method: str = option("none", "teacher that labels every agent-step: none (pure PPO, the paper's setting), "
                                  "frontier, greedy (map-only heuristics) or oracle (reads the GT mesh; ~50 ms "
-                                 "per agent-step)", choices=TEACHERS)
+                                 "per agent-step; with policy.actions: frontier-goals, the GT goal chooser: of "
+                                 "the candidates, the goal whose view newly sees the most)", choices=TEACHERS)
     weight: float = option(1.0, "distillation weight at iteration 0", low=0.0)
     anneal_iterations: int = option(200, "the weight falls linearly to 0 over this many iterations (0: constant)",
                                     low=0)

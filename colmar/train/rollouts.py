@@ -16,7 +16,7 @@ import torch
 
 from colmar.baselines import make_policy
 from colmar.baselines.hints import slot_planner
-from colmar.baselines.oracle import deviation_gains
+from colmar.baselines.oracle import deviation_gains, goal_view_choices
 from colmar.env import ReconstructionEnv
 from colmar.env.batched import BatchedEnvs
 from colmar.env.primitives import num_primitives
@@ -106,8 +106,10 @@ class RolloutCollector:
         self.observations = self.envs.reset()
         # A teacher that is the hint's planner is already run for every observation: its action is the hint.
         self.teacher_is_hint = config.teacher.method == config.policy.hint != "none"
+        # A goal policy's teacher picks among the same candidates its planner ranked (goal_view_choices).
+        self.teacher_is_goal_oracle = config.policy.actions == "frontier-goals" and config.teacher.method == "oracle"
         self.teachers = None
-        if config.teacher.method != "none" and not self.teacher_is_hint:
+        if config.teacher.method != "none" and not (self.teacher_is_hint or self.teacher_is_goal_oracle):
             self.teachers = [make_policy(config.teacher.method) for _ in self.envs.envs]
             for slot in range(self.envs.num_slots):
                 self._teacher_reset(slot)
@@ -116,6 +118,10 @@ class RolloutCollector:
         """(S*N,) what each slot's teacher would do in the env's current state (it reads, never steps, the env)."""
         if self.teacher_is_hint:
             return self.observations["hint"].argmax(-1)
+        if self.teacher_is_goal_oracle:
+            with stage("teacher"):
+                return np.concatenate([goal_view_choices(env, self.envs.planners[slot])
+                                       for slot, env in enumerate(self.envs.envs)])
         with stage("teacher"):  # one call per slot: a planning teacher's state advances with each call
             return np.concatenate([self._teacher_act(slot) for slot in range(self.envs.num_slots)])
 
@@ -167,7 +173,7 @@ class RolloutCollector:
         truncated = np.zeros((steps, width), bool)
         terms = np.zeros((steps, width, len(REWARD_TERMS)), np.float32)
         coverage, frontier = np.zeros((steps, slots)), np.zeros((steps, slots))
-        with_teacher = self.teachers is not None or self.teacher_is_hint
+        with_teacher = self.teachers is not None or self.teacher_is_hint or self.teacher_is_goal_oracle
         teacher_actions = np.zeros((steps, width), np.int64) if with_teacher else None
         deviation_weight = self.config.teacher.deviation_weight
         deviations = np.zeros((steps, width), np.float32) if deviation_weight else None

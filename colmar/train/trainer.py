@@ -134,9 +134,9 @@ class Trainer:
         if config.teacher.deviation_weight and config.policy.hint == "none":
             raise ConfigError("teacher.deviation_weight > 0 needs policy.hint: the reward is for leaving the "
                               "planner's hint")
-        if config.policy.actions == "frontier-goals" and config.teacher.method != "none":
+        if config.policy.actions == "frontier-goals" and config.teacher.method not in ("none", "oracle"):
             raise ConfigError(f"teacher.method: {config.teacher.method} gives primitives; policy.actions: "
-                              "frontier-goals picks goals (use teacher.method: none)")
+                              "frontier-goals picks goals (its teacher is oracle, the GT goal chooser, or none)")
         self.learner = Learner(build_policy(config), self.ppo, self.device, seed=config.train.seed,
                                total_updates=config.train.iterations)
         self.iteration, self.env_steps = 0, 0
