@@ -4,12 +4,14 @@
 # decision, of the planner's top 4 clusters, the one whose view at the goal newly sees the most unseen GT samples.
 # That chooser scored 68.1 on the main table's episodes, 1.1 above the own-goal control: the ceiling this recipe
 # aims at. The policy never sees GT; the teacher labels its decisions in the workers, and the learner adds
-# weight x CE to the PPO loss, annealed to 0 over 200 updates (forced "keep going" steps add 0 to the CE, so
-# the loss's mean is about a fifth of the decisions' own).
-# Not yet run (written in session 28). Run: colmar train --config configs/colmar-goals-kickstart.yaml --run-dir
-# runs/colmar-goals-kickstart (about an hour on 2 cores). Resumable with `colmar train --resume RUN_DIR`.
+# weight x CE to the PPO loss, annealed to 0 over 150 of its 200 updates (forced "keep going" steps add 0 to
+# the CE, so the loss's mean is about a fifth of the decisions' own: hence weight 5).
+# Run: colmar train --config configs/colmar-goals-kickstart.yaml --run-dir
+# runs/colmar-goals-kickstart (about 40 min on 2 cores). Resumable with `colmar train --resume RUN_DIR`.
 base: colmar-goals.yaml
 teacher:
   method: oracle
   weight: 5.0
-  anneal_iterations: 200
+  anneal_iterations: 150
+train:
+  iterations: 200
