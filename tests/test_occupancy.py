@@ -90,6 +90,8 @@ def test_grid_spec_from_bounds_and_indexing():
     assert centers.shape == (64, 54, 34, 3)
     np.testing.assert_allclose(centers[2, 3, 4], [0.05, 0.15, 0.25])
     np.testing.assert_array_equal(spec.world_to_index(centers.reshape(-1, 3)), np.argwhere(np.ones(spec.shape)))
+    flat = spec.flat_index(points[[0, 2]])
+    np.testing.assert_allclose(spec.flat_centers(flat), [centers[0, 0, 0], centers[2, 2, 2]])
 
 
 def test_bad_shapes_raise_with_argument_and_shape():

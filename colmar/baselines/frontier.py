@@ -269,12 +269,12 @@ class FrontierPolicy:
             utility[current] *= self.hysteresis
         # Coordination: clusters that teammates are heading for.
         claimed = np.zeros(count + 1, dtype=bool)
-        goal_points = grid.origin + (np.column_stack(np.unravel_index(nearest, grid.shape)) + 0.5) * grid.cell_size
+        goal_points = grid.flat_centers(nearest)
         for other, other_plan in enumerate(self._plans):
             if other == index or other_plan.goal is None or other >= len(env.agents):
                 continue
             claimed[flat_labels[other_plan.goal]] = True
-            other_point = grid.origin + (np.array(np.unravel_index(other_plan.goal, grid.shape)) + 0.5) * grid.cell_size
+            other_point = grid.flat_centers([other_plan.goal])[0]
             claimed |= np.linalg.norm(goal_points - other_point, axis=1) < self.claim_radius
         claimed[0] = False
         open_utility = np.where(claimed, -np.inf, utility)
@@ -305,7 +305,7 @@ class FrontierPolicy:
             chain.append(int(ranking.predecessor[chain[-1]]))
         path_cells = np.array(chain[::-1])
         plan.goal = goal
-        plan.path = grid.origin + (np.column_stack(np.unravel_index(path_cells, grid.shape)) + 0.5) * grid.cell_size
+        plan.path = grid.flat_centers(path_cells)
         plan.view_target = self.view_target(env, ranking.labels, target, goal)
 
     def view_target(self, env, labels: np.ndarray, target: int, goal: int) -> np.ndarray:

@@ -99,7 +99,7 @@ class FrontierGoals:
         grid = env.scene.grid
         targets = ranking.targets[:count]
         cells = ranking.nearest[targets]
-        points = grid.origin + (np.column_stack(np.unravel_index(cells, grid.shape)) + 0.5) * grid.cell_size
+        points = grid.flat_centers(cells)
         pose = env.poses[index]
         delta = points - pose[:3]
         cos, sin = np.cos(pose[3]), np.sin(pose[3])
@@ -111,8 +111,7 @@ class FrontierGoals:
                 return np.full(count, 2.0 * DISTANCE_UNIT)
             return np.linalg.norm(points[:, None] - others[None], axis=2).min(axis=1)
 
-        goal_points = grid.origin + (np.column_stack(np.unravel_index(np.array(teammate_goals, np.int64),
-                                                                      grid.shape)) + 0.5) * grid.cell_size
+        goal_points = grid.flat_centers(teammate_goals)
         columns = [
             np.ones(count),
             ranking.utility[targets] / ranking.utility[targets[0]],
@@ -140,7 +139,7 @@ class FrontierGoals:
             poses = []
             for target in ranking.targets[:self.num_candidates]:
                 goal = int(ranking.nearest[target])
-                point = grid.origin + (np.array(np.unravel_index(goal, grid.shape)) + 0.5) * grid.cell_size
+                point = grid.flat_centers([goal])[0]
                 delta = self.planner.view_target(env, ranking.labels, int(target), goal) - point
                 pitch = np.clip(np.arctan2(delta[2], np.hypot(delta[0], delta[1])), -max_pitch, max_pitch)
                 poses.append([*point, np.arctan2(delta[1], delta[0]), pitch])

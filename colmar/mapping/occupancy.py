@@ -113,6 +113,11 @@ class GridSpec:
         flat = (index[:, 0] * ny + index[:, 1]) * nz + index[:, 2]
         return np.where(self.contains(index), flat, -1)
 
+    def flat_centers(self, flat) -> np.ndarray:
+        """(M, 3) world coordinates of the centres of the (M,) C-order flat cell indices `flat`."""
+        return self.origin + (np.column_stack(np.unravel_index(np.asarray(flat, np.int64), self.shape)) + 0.5) * \
+            self.cell_size
+
     def cell_centers(self) -> np.ndarray:
         """(nx, ny, nz, 3) world coordinates of every cell centre."""
         axes = [self.origin[a] + (np.arange(n) + 0.5) * self.cell_size for a, n in enumerate(self.shape)]
