@@ -32,7 +32,8 @@ class CheckpointPolicy:
         """`greedy`: act by the argmax instead of sampling (default: as the file says, `export_policy`'s
         `act`; a training checkpoint samples). `adopt_inputs`: episodes run with the sensor, map and
         observation settings the policy was trained with (`env_config_for`), whatever the caller's; else a
-        caller whose differ gets `check_env_config`'s error. With `policy.hint` or `policy.actions`, the planner runs here."""
+        caller whose differ gets `check_env_config`'s error. With `policy.hint` or `policy.actions`, the planner
+        runs here."""
         payload = load_checkpoint(path)
         self.adopt_inputs = adopt_inputs
         self.path = path

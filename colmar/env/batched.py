@@ -24,6 +24,12 @@ def stack_observations(per_slot: list[dict[str, dict[str, np.ndarray]]], agents:
     return {key: np.stack([obs[agent][key] for obs in per_slot for agent in agents]) for key in keys}
 
 
+def with_planned(observations: dict[str, dict], planned: dict[str, np.ndarray]) -> dict[str, dict]:
+    """Each agent's observation (in `observations`' order) with row i of each of a planner's `observe` arrays."""
+    return {agent: {**obs, **{key: value[i] for key, value in planned.items()}}
+            for i, (agent, obs) in enumerate(observations.items())}
+
+
 STAGGER_STREAM = 1  # a second random stream per slot, for its staggering steps
 
 
@@ -96,9 +102,7 @@ class BatchedEnvs:
         env = self.envs[slot]
         if env.agents:
             self._last_planned[slot] = self.planners[slot].observe(env)
-        planned = self._last_planned[slot]
-        return {agent: {**obs, **{key: value[i] for key, value in planned.items()}}
-                for i, (agent, obs) in enumerate(observations.items())}
+        return with_planned(observations, self._last_planned[slot])
 
     def _env_step(self, slot: int, actions: np.ndarray):
         """Step slot `slot` with the policy's (N,) `actions`, through its planner when it has one."""

@@ -36,7 +36,7 @@ from ray.tune.registry import register_env
 from colmar.baselines.hints import slot_planner
 from colmar.config import from_dict, to_dict
 from colmar.env import ReconstructionEnv
-from colmar.env.batched import episode_seed
+from colmar.env.batched import episode_seed, with_planned
 from colmar.policy.pretrained import write_policy_file
 from colmar.scenes.spec import parse_scene_specs
 from colmar.train.config import ExperimentConfig
@@ -102,8 +102,7 @@ class ColmarMultiAgentEnv(MultiAgentEnv):
             return observations
         if self.env.agents:
             self._last_planned = self.planner.observe(self.env)
-        return {agent: {**obs, **{key: value[i] for key, value in self._last_planned.items()}}
-                for i, (agent, obs) in enumerate(observations.items())}
+        return with_planned(observations, self._last_planned)
 
 
 class ColmarRLModule(TorchRLModule, ValueFunctionAPI):
