@@ -8,6 +8,9 @@
 # own choice, with a prior of hint_init 3 (87 % at a 4-way decision), so training starts at the frontier
 # baseline's level with no imitation stage. Pure PPO, no teacher, marginal credit (each agent's own
 # contribution to the team's coverage), the main table's setting N = 2, T = 100.
+# Outcome (session 28): a miss. Held out (procedural-eval:8 x 3 seeds) sampled 66.9, argmax 67.3 vs frontier 66.5
+# (+0.4 [-2.4, +4.4]) and vs the same goal action space always taking the planner's goal 66.9 (+0.3 [-0.8, +1.6] by
+# argmax): PPO learned to take the planner's goal more often (0.89 -> 0.96). docs/results.md, docs/runs/colmar-goals/.
 # Run: colmar train --config configs/colmar-goals.yaml --run-dir runs/colmar-goals
 # Resumable: `colmar train --resume runs/colmar-goals` continues from the last checkpoint.
 env:
