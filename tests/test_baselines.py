@@ -98,7 +98,7 @@ def test_geodesic_distance_goes_around_a_wall():
 
 
 def test_the_view_target_is_the_whole_grid_dilations_at_the_faces_and_inside():
-    """`_view_target` dilates the cluster in its bounding box plus one cell: the same point as the dilation of
+    """`view_target` dilates the cluster in its bounding box plus one cell: the same point as the dilation of
     the whole grid, for clusters against the grid's faces and corners as well as inside it."""
     rng = np.random.default_rng(7)
     grid = GridSpec(origin=np.array([-1.0, 2.0, 0.5]), shape=(14, 11, 6), cell_size=0.1)
@@ -120,7 +120,7 @@ def test_the_view_target_is_the_whole_grid_dilations_at_the_faces_and_inside():
             close = np.linalg.norm(whole - goal_index, axis=1) * grid.cell_size <= 1.0
             chosen = whole[close] if close.any() else whole
             expected = grid.origin + (chosen.mean(axis=0) + 0.5) * grid.cell_size
-            np.testing.assert_array_equal(FrontierPolicy()._view_target(env, labels, target, goal), expected)
+            np.testing.assert_array_equal(FrontierPolicy().view_target(env, labels, target, goal), expected)
 
 
 def test_grid_dijkstra_matches_scipy_on_a_random_volume_and_its_paths_are_shortest():
