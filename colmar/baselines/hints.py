@@ -1,7 +1,8 @@
 """What a map-only planner adds to a learned policy, per env slot (`policy.hint`, `policy.actions`).
 
 Two kinds, one interface (`reset(env, seed)`, `observe(env)` -> extra per-agent observations, `primitives(env,
-actions)` -> the primitives the env steps with, `observation_spaces`, `num_actions`):
+actions)` -> the primitives the env steps with, `observation_spaces`); `policy_num_actions` is the size of the
+policy's action space:
 
 - `PlannerHints` (`policy.hint: frontier|greedy`): every observation gains `hint`, the one-hot of the primitive
   the planner would take from the same team map. The network adds a learned prior on it to its logits, so the
@@ -57,10 +58,6 @@ class PlannerHints:
         return np.asarray(actions)
 
     @staticmethod
-    def num_actions(num_primitives: int) -> int:
-        return num_primitives
-
-    @staticmethod
     def observation_spaces(num_primitives: int) -> dict[str, spaces.Box]:
         return {"hint": spaces.Box(0.0, 1.0, (num_primitives,), np.float32)}
 
@@ -73,6 +70,7 @@ class FrontierGoals:
         self.num_candidates = num_candidates
         self._replans: dict[int, bool] = {}
         self._rankings: dict[int, GoalRanking | None] = {}
+        self._mask = np.zeros((0, num_candidates), np.float32)  # the goals `observe` last offered, (N, K)
 
     def reset(self, env, seed: int) -> None:
         self.planner.reset(env, seed)
@@ -85,6 +83,7 @@ class FrontierGoals:
         features = np.zeros((n, k, GOAL_FEATURES), np.float32)
         mask = np.zeros((n, k), np.float32)
         mask[:, 0] = 1.0
+        self._mask = mask
         with stage("hint"):
             self._replans = self.planner.replans(env)
             self._rankings = {index: self.planner.rank(env, index, keep) for index, keep in self._replans.items()}
@@ -148,34 +147,39 @@ class FrontierGoals:
 
     def primitives(self, env, actions: np.ndarray) -> np.ndarray:
         """The primitives of the coming step, each replanning agent heading for the candidate it chose."""
+        for index, choice in enumerate(np.asarray(actions).tolist()):
+            if not (0 <= choice < self.num_candidates and self._mask[index, choice]):
+                raise ValueError(f"agent {index} chose goal {choice} of {int(self._mask[index].sum())} valid "
+                                 "(goal_mask)")
         choices = {index: int(actions[index]) for index in self._rankings}
-        for index, choice in choices.items():
-            ranking = self._rankings[index]
-            available = 1 if ranking is None else min(self.num_candidates, len(ranking.targets))
-            if not 0 <= choice < available:
-                raise ValueError(f"agent {index} chose goal {choice} of {available} valid (goal_mask)")
-        for index in range(len(env.agents)):
-            if index not in choices and int(actions[index]) != 0:
-                raise ValueError(f"agent {index} does not replan in this step: its only valid goal action is 0")
         with stage("hint"):
             primitives = self.planner.step_plans(env, self._replans, self._rankings, choices)
         return np.array([primitives[agent] for agent in env.agents], np.int64)
-
-    def num_actions(self, num_primitives: int) -> int:
-        return self.num_candidates
 
     def observation_spaces(self, num_primitives: int) -> dict[str, spaces.Box]:
         return {"goal_features": spaces.Box(-2.0, 2.0, (self.num_candidates, GOAL_FEATURES), np.float32),
                 "goal_mask": spaces.Box(0.0, 1.0, (self.num_candidates,), np.float32)}
 
 
-def slot_planner(policy) -> PlannerHints | FrontierGoals | None:
-    """The planner one env slot of a policy with config `policy` (a PolicyConfig) needs, or None."""
+def _check_goal_actions(policy) -> None:
     if policy.actions == "frontier-goals":
         if policy.hint != "none":
             raise ConfigError("policy.actions: frontier-goals takes no policy.hint (the planner already drives)")
         if policy.action_masking:
             raise ConfigError("policy.actions: frontier-goals takes no policy.action_masking (the planner's moves "
                               "avoid collisions; goal_mask masks the goals)")
+
+
+def policy_num_actions(policy, num_primitives: int) -> int:
+    """The size of the action space of a policy with config `policy` (a PolicyConfig): its goal candidates with
+    `actions: frontier-goals`, else the env's primitives."""
+    _check_goal_actions(policy)
+    return policy.goal_candidates if policy.actions == "frontier-goals" else num_primitives
+
+
+def slot_planner(policy) -> PlannerHints | FrontierGoals | None:
+    """The planner one env slot of a policy with config `policy` (a PolicyConfig) needs, or None."""
+    _check_goal_actions(policy)
+    if policy.actions == "frontier-goals":
         return FrontierGoals(policy.goal_candidates)
     return PlannerHints(policy.hint) if policy.hint != "none" else None

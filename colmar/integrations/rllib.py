@@ -33,7 +33,7 @@ from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.env.multi_agent_env import MultiAgentEnv
 from ray.tune.registry import register_env
 
-from colmar.baselines.hints import slot_planner
+from colmar.baselines.hints import policy_num_actions, slot_planner
 from colmar.config import from_dict, to_dict
 from colmar.env import ReconstructionEnv
 from colmar.env.batched import episode_seed, with_planned
@@ -67,7 +67,7 @@ class ColmarMultiAgentEnv(MultiAgentEnv):
         action = self.env.action_space(self.possible_agents[0])
         if self.planner:
             observation = spaces.Dict({**observation.spaces, **self.planner.observation_spaces(action.n)})
-            action = spaces.Discrete(self.planner.num_actions(action.n))
+            action = spaces.Discrete(policy_num_actions(self.experiment.policy, action.n))
         self.observation_spaces = {agent: observation for agent in self.possible_agents}
         self.action_spaces = {agent: action for agent in self.possible_agents}
         self._base_seed, self._episodes = self.experiment.train.seed, 0

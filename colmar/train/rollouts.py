@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from colmar.baselines import make_policy
-from colmar.baselines.hints import slot_planner
+from colmar.baselines.hints import policy_num_actions, slot_planner
 from colmar.baselines.oracle import deviation_gains, goal_view_choices
 from colmar.env import ReconstructionEnv
 from colmar.env.batched import BatchedEnvs
@@ -31,18 +31,17 @@ from colmar.train.config import ExperimentConfig
 def build_policy(config: ExperimentConfig) -> ColmarPolicy:
     if config.policy.action_masking and not config.env.action_mask:
         raise ConfigError("policy.action_masking: true needs env.action_mask: true (the mask is an observation)")
-    planner, primitives = slot_planner(config.policy), num_primitives(config.env.stay_action)
     return ColmarPolicy(config.policy, config.env.observation.map_size, config.env.observation.pose_history,
-                        planner.num_actions(primitives) if planner else primitives)
+                        policy_num_actions(config.policy, num_primitives(config.env.stay_action)))
 
 
 def batched_envs(config: ExperimentConfig, worker_index: int = 0, **options) -> BatchedEnvs:
     """The S scene slots of one rollout worker, each with its planner when the policy has one (hints, goals)."""
     sources = parse_scene_specs(config.scenes.train)
     envs = [ReconstructionEnv(sources, config.env) for _ in range(config.train.slots_per_worker)]
-    planners = [slot_planner(config.policy) for _ in envs] if slot_planner(config.policy) else None
-    return BatchedEnvs(envs, base_seed=config.train.seed, worker_index=worker_index, planners=planners,
-                       **options)
+    planners = [slot_planner(config.policy) for _ in envs]
+    return BatchedEnvs(envs, base_seed=config.train.seed, worker_index=worker_index,
+                       planners=planners if planners[0] else None, **options)
 
 
 def encode_spatial(spatial: np.ndarray) -> np.ndarray:
