@@ -1,8 +1,9 @@
 """Diagnostic (session 28), not a method: the frontier planner steered by a GT goal chooser. Each replanning agent
 takes, of the planner's top 4 clusters, the one whose view at the goal, facing the planner's view target, newly sees
 the most unseen GT samples (agents in turn; samples an earlier agent's view sees are not counted again).
-Run: .venv/bin/python docs/runs/colmar-goals/gt_goal_chooser.py OUT.jsonl (procedural-eval:8 x 3 seeds, N = 2,
-T = 100, two processes; 1.5 min)."""
+Run: .venv/bin/python docs/runs/colmar-goals/gt_goal_chooser.py OUT.jsonl [SCENES [FIRST]] (default
+procedural-eval:8 from its first scene; x 3 seeds, N = 2, T = 100, two processes; 1.5 min per 24 episodes).
+`map_goal_chooser.py` is the same with a map-only count."""
 import json
 import sys
 from dataclasses import replace
@@ -15,7 +16,9 @@ from colmar.env import EnvConfig
 from colmar.scenes.spec import parse_scene_specs
 
 
-class GoalOracle:
+class GoalChooser:
+    """The frontier planner of `FrontierGoals(4)`, its goal at each replan picked by `choose(env, goals)`."""
+
     name = "goal-oracle"
 
     def __init__(self):
@@ -24,20 +27,29 @@ class GoalOracle:
     def reset(self, env, seed):
         self.goals.reset(env, seed)
 
+    def choose(self, env, goals):
+        return goal_view_choices(env, goals)
+
     def act(self, env, observations):
         self.goals.observe(env)
-        return dict(zip(env.agents, self.goals.primitives(env, goal_view_choices(env, self.goals)).tolist()))
+        return dict(zip(env.agents, self.goals.primitives(env, self.choose(env, self.goals)).tolist()))
 
 
-def episode(args):
-    source, seed = args
-    rollout.make_policy = lambda method: GoalOracle()
-    return rollout.run_episode("goal-oracle", [source], replace(EnvConfig(), num_agents=2, budget=100), seed)
+def _episode(args):
+    chooser, source, seed = args
+    rollout.make_policy = lambda method: chooser()
+    return rollout.run_episode(chooser.name, [source], replace(EnvConfig(), num_agents=2, budget=100), seed)
+
+
+def main(chooser) -> None:
+    scenes = parse_scene_specs(sys.argv[2] if len(sys.argv) > 2 else "procedural-eval:8")
+    first = int(sys.argv[3]) if len(sys.argv) > 3 else 0
+    jobs = [(chooser, source, seed) for source in scenes[first:] for seed in range(3)]
+    with Pool(2) as pool:
+        rows = pool.map(_episode, jobs)
+    with open(sys.argv[1], "w") as out:
+        out.writelines(json.dumps(row) + "\n" for row in rows)
 
 
 if __name__ == "__main__":
-    jobs = [(source, seed) for source in parse_scene_specs("procedural-eval:8") for seed in range(3)]
-    with Pool(2) as pool:
-        rows = pool.map(episode, jobs)
-    with open(sys.argv[1], "w") as out:
-        out.writelines(json.dumps(row) + "\n" for row in rows)
+    main(GoalChooser)
