@@ -56,7 +56,7 @@ tables:
     seeds: 3
   - name: cooperation-400
     title: "Cooperative vs non-cooperative at 400 updates (pure PPO)"
-    note: "The full model at 400 updates is the hint-free twin (docs/runs/colmar-nohint/, configs/colmar.yaml with policy.hint=none, trained at N = 2); noncoop-400 is the ablations' noncoop.yaml continued from its 60-update checkpoint to the same 400 updates (trained at N = 1), run by each agent of the team on its own. no-team-bonus-400 is the ablations' no-team-bonus.yaml continued from its 60-update checkpoint to 400 updates (trained at N = 2, each agent's reward its own unique coverage and penalties: the credit-assignment test). own-reward-400 is configs/ablations/own-reward.yaml trained from scratch for 400 updates at N = 2 on the reward noncoop-400 trains on alone (its own plain coverage gain, no overlap division, no team bonus): what is left between it and noncoop-400 is the teammate's presence in training. own-reward-no-teammates-400 is the same with the teammates' positions zeroed in the observation (configs/ablations/own-reward-no-teammates.yaml): whether the teammate channel is what a policy trained beside a teammate gets wrong. own-reward-masked-400 is own-reward with the action mask on in training too (configs/ablations/own-reward-masked.yaml: no move into the scene or within 2r of a teammate is ever taken, so the collision penalty never fires): whether learning to keep away from a teammate is what costs coverage. noncoop-then-team is noncoop-400 trained on for 200 more updates beside a teammate (configs/ablations/noncoop-then-team.yaml: N = 2, the full reward): whether training at N = 2 undoes what N = 1 learned; noncoop-longer is its budget-matched twin, the same 200 more updates alone (configs/ablations/noncoop-longer.yaml); noncoop-then-team-own-reward is noncoop-then-team on the reward noncoop trained on (configs/ablations/noncoop-then-team-own-reward.yaml); noncoop-then-team-no-contact-penalties is noncoop-then-team without the collision and crowding penalties (configs/ablations/noncoop-then-team-no-contact-penalties.yaml); noncoop-then-team-marginal-credit is noncoop-then-team with reward.credit marginal (configs/ablations/noncoop-then-team-marginal-credit.yaml: an agent is paid only for what its own frame adds). marginal-credit-400 is the full model trained from scratch for 400 updates with reward.credit marginal (configs/ablations/marginal-credit.yaml with --iterations 400): the full-400 twin with each agent paid only for what its own frame adds. marginal-credit-400-s1 and noncoop-400-s1 are the second training seeds of marginal-credit-400 and noncoop-400 (the same configs with train.seed=1, each trained from scratch for 400 updates; the learning rate is constant, so noncoop-400's resume at 60 updates is the same schedule). full-400-s1 is full-400's second training seed (configs/colmar.yaml with policy.hint=none train.seed=1, docs/runs/colmar-nohint-s1/). no-team-bonus-400-s1 and own-reward-400-s1 are the second training seeds of no-team-bonus-400 and own-reward-400 (their configs with train.iterations=400 train.seed=1, from scratch). All sample with the action mask, as the twin was first evaluated."
+    note: "The full model at 400 updates is the hint-free twin (docs/runs/colmar-nohint/, configs/colmar.yaml with policy.hint=none, trained at N = 2); noncoop-400 is the ablations' noncoop.yaml continued from its 60-update checkpoint to the same 400 updates (trained at N = 1), run by each agent of the team on its own. no-team-bonus-400 is the ablations' no-team-bonus.yaml continued from its 60-update checkpoint to 400 updates (trained at N = 2, each agent's reward its own unique coverage and penalties: the credit-assignment test). own-reward-400 is configs/ablations/own-reward.yaml trained from scratch for 400 updates at N = 2 on the reward noncoop-400 trains on alone (its own plain coverage gain, no overlap division, no team bonus): what is left between it and noncoop-400 is the teammate's presence in training. own-reward-no-teammates-400 is the same with the teammates' positions zeroed in the observation (configs/ablations/own-reward-no-teammates.yaml): whether the teammate channel is what a policy trained beside a teammate gets wrong. own-reward-masked-400 is own-reward with the action mask on in training too (configs/ablations/own-reward-masked.yaml: no move into the scene or within 2r of a teammate is ever taken, so the collision penalty never fires): whether learning to keep away from a teammate is what costs coverage. noncoop-then-team is noncoop-400 trained on for 200 more updates beside a teammate (configs/ablations/noncoop-then-team.yaml: N = 2, the full reward): whether training at N = 2 undoes what N = 1 learned; noncoop-longer is its budget-matched twin, the same 200 more updates alone (configs/ablations/noncoop-longer.yaml); noncoop-then-team-own-reward is noncoop-then-team on the reward noncoop trained on (configs/ablations/noncoop-then-team-own-reward.yaml); noncoop-then-team-no-contact-penalties is noncoop-then-team without the collision and crowding penalties (configs/ablations/noncoop-then-team-no-contact-penalties.yaml); noncoop-then-team-marginal-credit is noncoop-then-team with reward.credit marginal (configs/ablations/noncoop-then-team-marginal-credit.yaml: an agent is paid only for what its own frame adds). marginal-credit-400 is the full model trained from scratch for 400 updates with reward.credit marginal (configs/ablations/marginal-credit.yaml with --iterations 400): the full-400 twin with each agent paid only for what its own frame adds. marginal-credit-400-s1 and noncoop-400-s1 are the second training seeds of marginal-credit-400 and noncoop-400 (the same configs with train.seed=1, each trained from scratch for 400 updates; the learning rate is constant, so noncoop-400's resume at 60 updates is the same schedule). full-400-s1 is full-400's second training seed (configs/colmar.yaml with policy.hint=none train.seed=1, docs/runs/colmar-nohint-s1/). no-team-bonus-400-s1 and own-reward-400-s1 are the second training seeds of no-team-bonus-400 and own-reward-400 (their configs with train.iterations=400 train.seed=1, from scratch); own-reward-no-teammates-400-s1 likewise. noncoop-then-team-s1 and noncoop-longer-s1 are noncoop-then-team and noncoop-longer from noncoop-400-s1's weights with train.seed=1. All sample with the action mask, as the twin was first evaluated."
     methods: ["ckpt:docs/runs/colmar-nohint/policy.pt@full-400", "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400",
               "ckpt:docs/runs/ablations/no-team-bonus-400/policy.pt@no-team-bonus-400",
               "ckpt:docs/runs/ablations/no-team-bonus-400-s1/policy.pt@no-team-bonus-400-s1",
@@ -72,7 +72,10 @@ tables:
               "ckpt:docs/runs/ablations/marginal-credit-400/policy.pt@marginal-credit-400",
               "ckpt:docs/runs/ablations/marginal-credit-400-s1/policy.pt@marginal-credit-400-s1",
               "ckpt:docs/runs/ablations/noncoop-400-s1/policy.pt@noncoop-400-s1",
-              "ckpt:docs/runs/colmar-nohint-s1/policy.pt@full-400-s1"]
+              "ckpt:docs/runs/colmar-nohint-s1/policy.pt@full-400-s1",
+              "ckpt:docs/runs/ablations/own-reward-no-teammates-400-s1/policy.pt@own-reward-no-teammates-400-s1",
+              "ckpt:docs/runs/ablations/noncoop-then-team-s1/policy.pt@noncoop-then-team-s1",
+              "ckpt:docs/runs/ablations/noncoop-longer-s1/policy.pt@noncoop-longer-s1"]
     scenes: procedural-eval:8
     agents: [2, 4]
     budgets: [100]
@@ -477,3 +480,55 @@ claims:
     better: colmar
     worse: frontier
     budget: 200
+  - table: cooperation-400
+    claim: "blind to the teammates' positions, training beside a teammate on the non-cooperative reward beats a single-agent policy shared at test, 400 updates, both training seeds (N = 2)"
+    paper: "(not in the paper: the teammate channel of the observation)"
+    better: "ckpt:docs/runs/ablations/own-reward-no-teammates-400/policy.pt@own-reward-no-teammates-400"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+    better_seeds: ["ckpt:docs/runs/ablations/own-reward-no-teammates-400-s1/policy.pt@own-reward-no-teammates-400-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/noncoop-400-s1/policy.pt@noncoop-400-s1"]
+  - table: cooperation-400
+    claim: "blind to the teammates' positions, training beside a teammate on the non-cooperative reward beats a single-agent policy shared at test, 400 updates, both training seeds (N = 4)"
+    paper: "(not in the paper: the teammate channel of the observation)"
+    better: "ckpt:docs/runs/ablations/own-reward-no-teammates-400/policy.pt@own-reward-no-teammates-400"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+    better_seeds: ["ckpt:docs/runs/ablations/own-reward-no-teammates-400-s1/policy.pt@own-reward-no-teammates-400-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/noncoop-400-s1/policy.pt@noncoop-400-s1"]
+    agents: 4
+  - table: cooperation-400
+    claim: "seeing the teammates' positions helps a policy trained beside them, 400 updates, both training seeds (N = 2)"
+    paper: "(not in the paper: the teammate channel of the observation)"
+    better: "ckpt:docs/runs/ablations/own-reward-400/policy.pt@own-reward-400"
+    worse: "ckpt:docs/runs/ablations/own-reward-no-teammates-400/policy.pt@own-reward-no-teammates-400"
+    better_seeds: ["ckpt:docs/runs/ablations/own-reward-400-s1/policy.pt@own-reward-400-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/own-reward-no-teammates-400-s1/policy.pt@own-reward-no-teammates-400-s1"]
+  - table: cooperation-400
+    claim: "training on beside a teammate keeps what a policy learned alone: noncoop-400 + 200 updates at N = 2 beats noncoop-400, both training seeds (N = 2)"
+    paper: "(not in the paper: whether the shared map's non-stationary return undoes single-agent learning)"
+    better: "ckpt:docs/runs/ablations/noncoop-then-team/policy.pt@noncoop-then-team"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+    better_seeds: ["ckpt:docs/runs/ablations/noncoop-then-team-s1/policy.pt@noncoop-then-team-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/noncoop-400-s1/policy.pt@noncoop-400-s1"]
+  - table: cooperation-400
+    claim: "training on beside a teammate keeps what a policy learned alone: noncoop-400 + 200 updates at N = 2 beats noncoop-400, both training seeds (N = 4)"
+    paper: "(not in the paper: whether the shared map's non-stationary return undoes single-agent learning)"
+    better: "ckpt:docs/runs/ablations/noncoop-then-team/policy.pt@noncoop-then-team"
+    worse: "ckpt:docs/runs/ablations/noncoop-400/policy.pt@noncoop-400"
+    better_seeds: ["ckpt:docs/runs/ablations/noncoop-then-team-s1/policy.pt@noncoop-then-team-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/noncoop-400-s1/policy.pt@noncoop-400-s1"]
+    agents: 4
+  - table: cooperation-400
+    claim: "the same 200 more updates help more beside a teammate than alone: noncoop-then-team beats noncoop-longer, both training seeds (N = 2)"
+    paper: "(not in the paper: whether the shared map's non-stationary return undoes single-agent learning)"
+    better: "ckpt:docs/runs/ablations/noncoop-then-team/policy.pt@noncoop-then-team"
+    worse: "ckpt:docs/runs/ablations/noncoop-longer/policy.pt@noncoop-longer"
+    better_seeds: ["ckpt:docs/runs/ablations/noncoop-then-team-s1/policy.pt@noncoop-then-team-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/noncoop-longer-s1/policy.pt@noncoop-longer-s1"]
+  - table: cooperation-400
+    claim: "the same 200 more updates help more beside a teammate than alone: noncoop-then-team beats noncoop-longer, both training seeds (N = 4)"
+    paper: "(not in the paper: whether the shared map's non-stationary return undoes single-agent learning)"
+    better: "ckpt:docs/runs/ablations/noncoop-then-team/policy.pt@noncoop-then-team"
+    worse: "ckpt:docs/runs/ablations/noncoop-longer/policy.pt@noncoop-longer"
+    better_seeds: ["ckpt:docs/runs/ablations/noncoop-then-team-s1/policy.pt@noncoop-then-team-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/noncoop-longer-s1/policy.pt@noncoop-longer-s1"]
+    agents: 4
