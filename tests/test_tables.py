@@ -12,6 +12,7 @@ from colmar.app.cli import main
 from colmar.errors import ColmarError
 from colmar.eval.intervals import difference_verdict, interval_estimates, paired_difference, separation
 from colmar.eval.preset import Claim, claim_line, load_preset
+from colmar.train.checkpoint import load_checkpoint
 from conftest import one_line_error, shared_scene, tiny_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -103,6 +104,18 @@ def test_the_paper_preset_names_files_that_are_kept(monkeypatch):
             if method.startswith("ckpt:"):
                 assert (ROOT / method[5:].rpartition("@")[0]).is_file(), method
     assert {c.table for c in preset.claims} == {t.name for t in preset.tables}  # every table tests a claim
+
+
+def test_tables_run_with_the_action_mask_only_with_checkpoints_that_mask_their_logits(monkeypatch):
+    """`overrides: [action_mask=true]` gives the env's mask, but a checkpoint acts on it only when it was exported
+    with `colmar export-policy --mask-actions` (policy.action_masking in its config); one exported without it
+    collides and scores lower in a table that reads as masked."""
+    monkeypatch.chdir(ROOT)
+    preset = load_preset(ROOT / "configs" / "tables.yaml")
+    unmasked = [method for table in preset.tables if "action_mask=true" in table.overrides
+                for method in table.methods if method.startswith("ckpt:") and not json.loads(
+                    load_checkpoint(method[5:].rpartition("@")[0])["config"])["policy"]["action_masking"]]
+    assert unmasked == []
 
 
 def write_preset(path: Path, ours: Path, single: Path, seeds: int = 2) -> Path:
