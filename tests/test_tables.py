@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from colmar.app.cli import main
+from colmar.baselines.learned import parse_checkpoint_method
 from colmar.errors import ColmarError
 from colmar.eval.intervals import difference_verdict, interval_estimates, paired_difference, separation
 from colmar.eval.preset import Claim, claim_line, load_preset
@@ -102,7 +103,7 @@ def test_the_paper_preset_names_files_that_are_kept(monkeypatch):
     for table in preset.tables:
         for method in table.methods:
             if method.startswith("ckpt:"):
-                assert (ROOT / method[5:].rpartition("@")[0]).is_file(), method
+                assert (ROOT / parse_checkpoint_method(method)[0]).is_file(), method
     assert {c.table for c in preset.claims} == {t.name for t in preset.tables}  # every table tests a claim
 
 
@@ -112,10 +113,11 @@ def test_tables_run_with_the_action_mask_only_with_checkpoints_that_mask_their_l
     collides and scores lower in a table that reads as masked."""
     monkeypatch.chdir(ROOT)
     preset = load_preset(ROOT / "configs" / "tables.yaml")
-    unmasked = [method for table in preset.tables if "action_mask=true" in table.overrides
-                for method in table.methods if method.startswith("ckpt:") and not json.loads(
-                    load_checkpoint(method[5:].rpartition("@")[0])["config"])["policy"]["action_masking"]]
-    assert unmasked == []
+    masked_tables = [table for table in preset.tables if "action_mask=true" in table.overrides]
+    checkpoints = [method for table in masked_tables for method in table.methods if method.startswith("ckpt:")]
+    trained = {method: json.loads(load_checkpoint(parse_checkpoint_method(method)[0])["config"])
+               for method in checkpoints}
+    assert [method for method in checkpoints if not trained[method]["policy"]["action_masking"]] == []
 
 
 def write_preset(path: Path, ours: Path, single: Path, seeds: int = 2) -> Path:
