@@ -32,8 +32,9 @@ tables:
     overrides: [action_mask=true]
   - name: ablations
     title: "Ablations (pure PPO, one schedule)"
-    note: "Every variant trained with configs/ablations/base.yaml's schedule (the shipped recipe without the planner hint, 60 updates, 1 training seed) and one factor changed (configs/ablations/*.yaml); each acts as trained: by sampling, without the action mask (the penalties' effect on collisions must be able to show). Kept in docs/runs/ablations/. marginal-credit is the full model with env.reward.credit=marginal (each agent paid only for what its own frame adds; the first 60 updates of `colmar train --config configs/ablations/base.yaml --iterations 400 env.reward.credit=marginal`, whose learning rate is constant)."
-    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop", "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus", "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage", "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties", "ckpt:docs/runs/ablations/local-only/policy.pt@local-only", "ckpt:docs/runs/ablations/global-only/policy.pt@global-only", "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit"]
+    note: "Every variant trained with configs/ablations/base.yaml's schedule (the shipped recipe without the planner hint, 60 updates, 1 training seed) and one factor changed (configs/ablations/*.yaml); each acts as trained: by sampling, without the action mask (the penalties' effect on collisions must be able to show). Kept in docs/runs/ablations/. marginal-credit is the full model with env.reward.credit=marginal (each agent paid only for what its own frame adds; the first 60 updates of `colmar train --config configs/ablations/base.yaml --iterations 400 env.reward.credit=marginal`, whose learning rate is constant). The rows ending -s1 are each variant trained again with train.seed=1 (full-s1 and noncoop-s1 as in the cooperation-seed1 table; the others in session 30, `colmar train --config configs/ablations/NAME.yaml --run-dir runs/ablations/NAME-s1 train.seed=1`), exported the same way."
+    methods: ["ckpt:docs/runs/ablations/base/policy.pt@full", "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop", "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus", "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage", "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties", "ckpt:docs/runs/ablations/local-only/policy.pt@local-only", "ckpt:docs/runs/ablations/global-only/policy.pt@global-only", "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit",
+              "ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1", "ckpt:docs/runs/ablations/noncoop-s1/policy.pt@noncoop-s1", "ckpt:docs/runs/ablations/no-team-bonus-s1/policy.pt@no-team-bonus-s1", "ckpt:docs/runs/ablations/no-unique-coverage-s1/policy.pt@no-unique-coverage-s1", "ckpt:docs/runs/ablations/no-penalties-s1/policy.pt@no-penalties-s1", "ckpt:docs/runs/ablations/local-only-s1/policy.pt@local-only-s1", "ckpt:docs/runs/ablations/global-only-s1/policy.pt@global-only-s1", "ckpt:docs/runs/ablations/marginal-credit-s1/policy.pt@marginal-credit-s1"]
     scenes: procedural-eval:8
     agents: [2]
     budgets: [100]
@@ -579,3 +580,60 @@ claims:
     better_seeds: ["ckpt:docs/runs/ablations/noncoop-then-team-own-reward-s1/policy.pt@noncoop-then-team-own-reward-s1"]
     worse_seeds: ["ckpt:docs/runs/ablations/noncoop-longer-s1/policy.pt@noncoop-longer-s1"]
     agents: 4
+  - table: ablations
+    claim: "cooperative training beats a single-agent policy shared at test, pure PPO, both training seeds (N = 2)"
+    paper: "80.9 vs 73.8 % coverage"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/noncoop/policy.pt@noncoop"
+    better_seeds: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/noncoop-s1/policy.pt@noncoop-s1"]
+  - table: ablations
+    claim: "removing unique coverage (the overlap division) lowers coverage, both training seeds"
+    paper: "removing any reward term lowers quality"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/no-unique-coverage/policy.pt@no-unique-coverage"
+    better_seeds: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/no-unique-coverage-s1/policy.pt@no-unique-coverage-s1"]
+  - table: ablations
+    claim: "removing the team bonus lowers coverage, both training seeds"
+    paper: "removing any reward term lowers quality"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/no-team-bonus/policy.pt@no-team-bonus"
+    better_seeds: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/no-team-bonus-s1/policy.pt@no-team-bonus-s1"]
+  - table: ablations
+    claim: "removing the penalties lowers coverage, both training seeds"
+    paper: "removing any reward term lowers quality"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties"
+    better_seeds: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/no-penalties-s1/policy.pt@no-penalties-s1"]
+  - table: ablations
+    claim: "without the penalties collisions rise, both training seeds"
+    paper: "without the penalties, collisions rise most"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/no-penalties/policy.pt@no-penalties"
+    better_seeds: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/no-penalties-s1/policy.pt@no-penalties-s1"]
+    metric: collision_rate
+  - table: ablations
+    claim: "local + global inputs beat local inputs alone, both training seeds"
+    paper: "local + global beats either alone"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/local-only/policy.pt@local-only"
+    better_seeds: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/local-only-s1/policy.pt@local-only-s1"]
+  - table: ablations
+    claim: "local + global inputs beat the global map alone, both training seeds"
+    paper: "local + global beats either alone"
+    better: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    worse: "ckpt:docs/runs/ablations/global-only/policy.pt@global-only"
+    better_seeds: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/global-only-s1/policy.pt@global-only-s1"]
+  - table: ablations
+    claim: "marginal credit beats shared credit, pure PPO, 60 updates, both training seeds (N = 2)"
+    paper: "(not in the paper: DESIGN.md's shared credit against each agent paid for its own frame)"
+    better: "ckpt:docs/runs/ablations/marginal-credit/policy.pt@marginal-credit"
+    worse: "ckpt:docs/runs/ablations/base/policy.pt@full"
+    better_seeds: ["ckpt:docs/runs/ablations/marginal-credit-s1/policy.pt@marginal-credit-s1"]
+    worse_seeds: ["ckpt:docs/runs/ablations/base-s1/policy.pt@full-s1"]
