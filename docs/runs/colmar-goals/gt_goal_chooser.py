@@ -1,8 +1,8 @@
 """Diagnostic (session 28), not a method: the frontier planner steered by a GT goal chooser. Each replanning agent
 takes, of the planner's top 4 clusters, the one whose view at the goal, facing the planner's view target, newly sees
 the most unseen GT samples (agents in turn; samples an earlier agent's view sees are not counted again).
-Run: .venv/bin/python docs/runs/colmar-goals/gt_goal_chooser.py OUT.jsonl [SCENES [FIRST]] (default
-procedural-eval:8 from its first scene; x 3 seeds, N = 2, T = 100, two processes; 1.5 min per 24 episodes).
+Run: .venv/bin/python docs/runs/colmar-goals/gt_goal_chooser.py OUT.jsonl [SCENES [FIRST [BUDGET]]] (default
+procedural-eval:8 from its first scene, T = 100; x 3 seeds, N = 2, two processes; 1.5 min per 24 episodes).
 `map_goal_chooser.py` is the same with a map-only count."""
 import json
 import sys
@@ -36,15 +36,16 @@ class GoalChooser:
 
 
 def _episode(args):
-    chooser, source, seed = args
+    chooser, source, seed, budget = args
     rollout.make_policy = lambda method: chooser()
-    return rollout.run_episode(chooser.name, [source], replace(EnvConfig(), num_agents=2, budget=100), seed)
+    return rollout.run_episode(chooser.name, [source], replace(EnvConfig(), num_agents=2, budget=budget), seed)
 
 
 def main(chooser) -> None:
     scenes = parse_scene_specs(sys.argv[2] if len(sys.argv) > 2 else "procedural-eval:8")
     first = int(sys.argv[3]) if len(sys.argv) > 3 else 0
-    jobs = [(chooser, source, seed) for source in scenes[first:] for seed in range(3)]
+    budget = int(sys.argv[4]) if len(sys.argv) > 4 else 100
+    jobs = [(chooser, source, seed, budget) for source in scenes[first:] for seed in range(3)]
     with Pool(2) as pool:
         rows = pool.map(_episode, jobs)
     with open(sys.argv[1], "w") as out:
