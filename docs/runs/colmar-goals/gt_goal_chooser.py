@@ -1,13 +1,16 @@
 """Diagnostic (session 28), not a method: the frontier planner steered by a GT goal chooser. Each replanning agent
 takes, of the planner's top 4 clusters, the one whose view at the goal, facing the planner's view target, newly sees
 the most unseen GT samples (agents in turn; samples an earlier agent's view sees are not counted again).
-Run: .venv/bin/python docs/runs/colmar-goals/gt_goal_chooser.py OUT.jsonl [SCENES [FIRST [BUDGET]]] (default
-procedural-eval:8 from its first scene, T = 100; x 3 seeds, N = 2, two processes; 1.5 min per 24 episodes).
+Run: .venv/bin/python docs/runs/colmar-goals/gt_goal_chooser.py OUT.jsonl [SCENES [FIRST [BUDGET [own]]]] (default
+procedural-eval:8 from its first scene, T = 100; x 3 seeds, N = 2, two processes; 1.5 min per 24 episodes). With
+`own`, the control: the same planner always taking its own goal (candidate 0).
 `map_goal_chooser.py` is the same with a map-only count."""
 import json
 import sys
 from dataclasses import replace
 from multiprocessing import Pool
+
+import numpy as np
 
 import colmar.rollout as rollout
 from colmar.baselines.hints import FrontierGoals
@@ -35,6 +38,15 @@ class GoalChooser:
         return dict(zip(env.agents, self.goals.primitives(env, self.choose(env, self.goals)).tolist()))
 
 
+class OwnGoalControl(GoalChooser):
+    """The same planner through `FrontierGoals`, always its own first-ranked goal."""
+
+    name = "own-goal"
+
+    def choose(self, env, goals):
+        return np.zeros(len(env.agents), np.int64)
+
+
 def _episode(args):
     chooser, source, seed, budget = args
     rollout.make_policy = lambda method: chooser()
@@ -53,4 +65,4 @@ def main(chooser) -> None:
 
 
 if __name__ == "__main__":
-    main(GoalChooser)
+    main(OwnGoalControl if sys.argv[5:6] == ["own"] else GoalChooser)
