@@ -7,6 +7,8 @@
 # policy term's (docs/runs/colmar-t50/grad_split.py), so the trunk would serve the critic, not the imitation.
 # Its pure-PPO twin is the same setting without the teacher:
 #   colmar train --config configs/colmar-marginal.yaml --run-dir runs/colmar-t50-vf001 env.budget=50 ppo.vf_coef=0.01
+# Outcome (session 33): stopped by hand after 27 of 60 updates, every signal going the wrong way (CE to the
+# oracle 2.40 -> 2.28, ln 10 = 2.30; entropy up; training coverage 47 -> 38). docs/results.md, docs/runs/colmar-t50-kickstart/.
 # Run: colmar train --config configs/colmar-t50-kickstart.yaml --run-dir runs/colmar-t50-kickstart
 # Resumable: `colmar train --resume runs/colmar-t50-kickstart` continues from the last checkpoint.
 base: colmar-marginal.yaml

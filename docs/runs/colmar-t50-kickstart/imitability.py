@@ -5,7 +5,7 @@ to those labels by cross-entropy alone (supervised, no PPO) and scored on fragme
 planner hint's own agreement with the oracle. Where the fitted network agrees with the oracle no more often than
 the hint does, the observations do not carry what the oracle reads, and no kickstart weight or schedule can teach it.
 Run from the repository root: python docs/runs/colmar-t50-kickstart/imitability.py FRAGMENTS EPOCHS [OUT.json]
-(FRAGMENTS of 256 agent-steps each, the last fifth held out; 35 s per fragment with the oracle on 2 cores)."""
+(FRAGMENTS of 256 agent-steps each, the last fifth held out; 18 s per fragment with the oracle on 2 cores)."""
 import json
 import sys
 import time
@@ -50,7 +50,7 @@ def main() -> None:
     model = collector.model.train()
     optimizer = torch.optim.Adam(model.parameters(), lr=LEARNING_RATE)
     report = {"train_rows": len(train), "test_rows": len(test), "epochs": epochs,
-              "before": {"train": agreement(model, train), "test": agreement(model, test)}}
+              "before": {"train": agreement(model, train), "test": agreement(model, test)}, "epochs_log": []}
     print("before", report["before"], flush=True)
     for epoch in range(epochs):
         for rows in torch.randperm(len(train)).split(MINIBATCH):
@@ -60,7 +60,7 @@ def main() -> None:
             loss.backward()
             optimizer.step()
         scores = {"epoch": epoch + 1, "train": agreement(model, train), "test": agreement(model, test)}
-        report.setdefault("epochs_log", []).append(scores)
+        report["epochs_log"].append(scores)
         print(scores, flush=True)
     report["seconds"] = round(time.perf_counter() - started)
     if len(sys.argv) > 3:
