@@ -3,7 +3,7 @@
 # policy has room over the planner"), against 2.8 at T = 100. Stage 2 (configs/colmar-marginal.yaml) from
 # stage 1's weights at env.budget=50, with kickstarting by the oracle: the workers run it read-only on the
 # same env state, and the learner adds weight * CE(pi(.|o), a_oracle) to the PPO loss. The policy still acts
-# from its observations alone. vf_coef 0.01: at 0.5 the value term's gradient on the shared trunk is ~90x the
+# from its observations alone. vf_coef 0.01: at 0.5 the value term's gradient on the shared trunk is 84-156x the
 # policy term's (docs/runs/colmar-t50/grad_split.py), so the trunk would serve the critic, not the imitation.
 # Its pure-PPO twin is the same setting without the teacher:
 #   colmar train --config configs/colmar-marginal.yaml --run-dir runs/colmar-t50-vf001 env.budget=50 ppo.vf_coef=0.01
