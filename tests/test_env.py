@@ -286,6 +286,29 @@ def test_following_the_frontier_hint_replays_the_frontier_baseline():
     np.testing.assert_array_equal(batch.envs[0].poses, env.poses)
 
 
+def test_view_gains_are_the_greedy_planners_counts_of_each_primitive():
+    """policy.view_gains: per agent and primitive, log1p(n) / 10 and n / max n, n being exactly the unknown cells
+    the greedy planner's ray fan would count for the view after that primitive (no teammate's claims)."""
+    from colmar.baselines.greedy import GreedyPolicy, candidate_poses
+    from colmar.baselines.hints import PlannerHints
+
+    batch = BatchedEnvs([ReconstructionEnv(ONE_ROOM, SMALL)], base_seed=3, planners=[PlannerHints("none", True)])
+    observations = batch.reset()
+    assert "hint" not in observations
+    env = batch.envs[0]
+    greedy = GreedyPolicy()
+    greedy.reset(env, 0)
+    for step in range(3):
+        gains = observations["view_gains"]
+        assert gains.shape == (2, 10, 2) and gains.dtype == np.float32
+        for index in range(2):
+            counts, _ = greedy.gains(env, candidate_poses(env, env.poses[index]), np.zeros(env.scene.grid.num_cells, bool))
+            np.testing.assert_allclose(gains[index, :, 0], np.log1p(counts) / 10.0, rtol=1e-6)
+            np.testing.assert_allclose(gains[index, :, 1], counts / counts.max(), rtol=1e-6)
+            assert counts.max() > 0 and counts.min() < counts.max()  # the views differ in what they would see
+        observations = batch.step(np.array([step % 10, 9 - step % 10])).observations
+
+
 def test_always_taking_the_planners_own_goal_replays_the_frontier_baseline():
     """policy.actions: frontier-goals with action 0 at every decision is the frontier planner itself (one agent:
     no teammate's goal changes between the observation's ranking and the step)."""

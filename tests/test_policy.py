@@ -67,6 +67,26 @@ def test_a_planner_hint_starts_as_a_logit_bonus_and_is_required():
         model(obs)
 
 
+def test_view_gains_start_at_zero_then_favour_the_larger_gain_and_are_required():
+    torch.manual_seed(0)
+    plain = ColmarPolicy(PolicyConfig(**SMALL, hint="frontier"), 32, 8, 10).eval()
+    model = ColmarPolicy(PolicyConfig(**SMALL, hint="frontier", view_gains=True), 32, 8, 10).eval()
+    missing, unexpected = model.load_state_dict(plain.state_dict(), strict=False)
+    assert sorted(missing) == ["gain_score.bias", "gain_score.weight"] and not unexpected
+    obs = observations(5)
+    obs["hint"] = torch.nn.functional.one_hot(torch.zeros(5, dtype=torch.long), 10).float()
+    obs["view_gains"] = torch.rand(5, 10, 2)
+    with torch.no_grad():
+        torch.testing.assert_close(model(obs)[0], plain(obs)[0])  # the zero layer: the policy it started from
+        model.gain_score.weight.fill_(0.1)
+        shift = model(obs)[0] - plain(obs)[0]
+    best = obs["view_gains"].sum(-1).argmax(-1)
+    assert torch.equal(shift.argmax(-1), best) and shift.max() > 1.0  # scaled: reachable within a few updates
+    del obs["view_gains"]
+    with pytest.raises(ValueError, match="'view_gains' observation"):
+        model(obs)
+
+
 def test_goal_actions_score_the_valid_candidates_and_start_near_the_planners_choice():
     from colmar.baselines.hints import GOAL_FEATURES
 

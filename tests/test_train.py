@@ -311,6 +311,12 @@ def test_init_from_starts_the_weights_from_a_checkpoint_with_a_fresh_optimizer_a
         Trainer(ci_config(f"train.init_from={ckpt.latest_checkpoint(source)}", "policy.hint=frontier"),
                 tmp_path / "other")
     assert not (tmp_path / "other").exists()  # refused before the run directory is made
+    # A layer that starts at zero may be new (policy.view_gains' scorer): the run starts as the source policy.
+    gains = Trainer(ci_config(f"train.init_from={ckpt.latest_checkpoint(source)}", "policy.view_gains=true"),
+                    tmp_path / "gains")
+    for key, value in gains.learner.model.state_dict().items():
+        assert torch.equal(value, trained[key]) if key in trained else key.startswith("gain_score.") and \
+            not value.any()
 
 
 def test_training_with_action_masking(tmp_path):

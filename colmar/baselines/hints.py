@@ -7,6 +7,12 @@ policy's action space:
 - `PlannerHints` (`policy.hint: frontier|greedy`): every observation gains `hint`, the one-hot of the primitive
   the planner would take from the same team map. The network adds a learned prior on it to its logits, so the
   policy learns when to follow the planner and when to deviate (residual policy learning over a heuristic).
+- With `policy.view_gains` (alone or beside a hint) every observation also gains `view_gains`, (A, 2) per agent:
+  for each primitive, the greedy planner's map-only gain of the view after it (the distinct UNKNOWN cells its
+  coarse ray fan passes, `RayFan`), as log1p(count) / 10 and count / the largest count of the agent's
+  primitives. The GT oracle's per-step choice is the primitive of most such cells on 64 % of held-out states,
+  where the frontier hint's is 30 % and the policy's own map channels let a fitted network reach 32 %
+  (docs/results.md, session 34): the network cannot ray-cast in its head, so it is given the count.
 - `FrontierGoals` (`policy.actions: frontier-goals`): the policy's action is which of the coordinated frontier
   planner's top-K clusters an agent heads for, chosen whenever the planner replans (every ~10 steps, or when a
   goal is reached, vanishes or is blocked); the planner drives there with its primitives. Between replans the
@@ -24,7 +30,7 @@ import numpy as np
 from gymnasium import spaces
 
 from colmar.baselines.frontier import FrontierPolicy, GoalRanking
-from colmar.baselines.greedy import GreedyPolicy
+from colmar.baselines.greedy import GreedyPolicy, RayFan, candidate_poses
 from colmar.errors import ConfigError
 from colmar.stages import stage
 
@@ -34,32 +40,61 @@ HINT_PLANNERS = {"frontier": FrontierPolicy, "greedy": GreedyPolicy}
 # teammate and to the nearest teammate's goal; distances in units of 5 m, everything clipped to [-2, 2].
 GOAL_FEATURES = 11
 DISTANCE_UNIT = 5.0
+VIEW_GAIN_FEATURES = 2
 
 
 class PlannerHints:
-    """The planner of one env: `reset` at every episode start, `observe` for the env's current state."""
+    """The map-only inputs of one env, a planner's hint (`method`, or "none") and/or the view gains: `reset` at
+    every episode start, `observe` for the env's current state."""
 
-    def __init__(self, method: str):
-        self.planner = HINT_PLANNERS[method]()
+    def __init__(self, method: str, view_gains: bool = False):
+        self.planner = HINT_PLANNERS[method]() if method != "none" else None
+        self.view_gains = view_gains
+        self._fan: RayFan | None = None
 
     def reset(self, env, seed: int) -> None:
-        self.planner.reset(env, seed)
+        if self.planner is not None:
+            self.planner.reset(env, seed)
+        if self.view_gains:
+            self._fan = RayFan(env.camera, env.scene.grid)
 
     def observe(self, env) -> dict[str, np.ndarray]:
-        """{"hint": (N, A) float32 one-hot of the planner's primitive for each live agent}."""
-        with stage("hint"):
-            actions = self.planner.act(env, None)
-        hints = np.zeros((len(env.agents), env.action_space(env.agents[0]).n), np.float32)
-        hints[np.arange(len(env.agents)), [actions[agent] for agent in env.agents]] = 1.0
-        return {"hint": hints}
+        """{"hint": (N, A) one-hot of the planner's primitive, "view_gains": (N, A, VIEW_GAIN_FEATURES)} float32
+        for each live agent, each key where configured."""
+        added = {}
+        if self.planner is not None:
+            with stage("hint"):
+                actions = self.planner.act(env, None)
+            hints = np.zeros((len(env.agents), env.action_space(env.agents[0]).n), np.float32)
+            hints[np.arange(len(env.agents)), [actions[agent] for agent in env.agents]] = 1.0
+            added["hint"] = hints
+        if self.view_gains:
+            with stage("view_gains"):
+                added["view_gains"] = view_gain_features(env, self._fan)
+        return added
 
     @staticmethod
     def primitives(env, actions: np.ndarray) -> np.ndarray:
         return np.asarray(actions)
 
-    @staticmethod
-    def observation_spaces(num_primitives: int) -> dict[str, spaces.Box]:
-        return {"hint": spaces.Box(0.0, 1.0, (num_primitives,), np.float32)}
+    def observation_spaces(self, num_primitives: int) -> dict[str, spaces.Box]:
+        added = {}
+        if self.planner is not None:
+            added["hint"] = spaces.Box(0.0, 1.0, (num_primitives,), np.float32)
+        if self.view_gains:
+            added["view_gains"] = spaces.Box(0.0, 1.0, (num_primitives, VIEW_GAIN_FEATURES), np.float32)
+        return added
+
+
+def view_gain_features(env, fan: RayFan) -> np.ndarray:
+    """(N, A, VIEW_GAIN_FEATURES) float32: per live agent and primitive, log1p(n) / 10 and n / max_a n (0 where
+    every count is 0), n the distinct UNKNOWN cells the ray fan of the view after the primitive passes; from
+    the team map only, each agent alone (no teammate's claims: all agents act at once)."""
+    state = env.team_map.occupancy.state
+    counts = np.array([[len(cells) for cells in fan.visible_unknown(state, candidate_poses(env, env.poses[index]))]
+                       for index in range(len(env.agents))], dtype=np.float64)
+    largest = np.maximum(counts.max(axis=1, keepdims=True), 1.0)
+    return np.clip(np.stack([np.log1p(counts) / 10.0, counts / largest], axis=-1), 0.0, 1.0).astype(np.float32)
 
 
 class FrontierGoals:
@@ -168,6 +203,9 @@ def _check_goal_actions(policy) -> None:
         if policy.action_masking:
             raise ConfigError("policy.actions: frontier-goals takes no policy.action_masking (the planner's moves "
                               "avoid collisions; goal_mask masks the goals)")
+        if policy.view_gains:
+            raise ConfigError("policy.actions: frontier-goals takes no policy.view_gains (they score primitives, "
+                              "not goals)")
 
 
 def policy_num_actions(policy, num_primitives: int) -> int:
@@ -182,4 +220,4 @@ def slot_planner(policy) -> PlannerHints | FrontierGoals | None:
     _check_goal_actions(policy)
     if policy.actions == "frontier-goals":
         return FrontierGoals(policy.goal_candidates)
-    return PlannerHints(policy.hint) if policy.hint != "none" else None
+    return PlannerHints(policy.hint, policy.view_gains) if policy.hint != "none" or policy.view_gains else None

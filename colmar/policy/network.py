@@ -16,6 +16,13 @@ a pointer head, logit_k = w . relu(Q h + E f_k) + b_k (b starts at `hint_init` o
 0 elsewhere), invalid goals masked out (`goal_mask`); the flattened candidates also join the vector token,
 so the critic sees them too.
 
+With `view_gains` each primitive's map-only view gain (colmar.baselines.hints.view_gain_features: the unknown
+cells its view's ray fan passes) is scored by one linear layer shared by the primitives and added to its logit.
+The layer starts at zero, so a policy fine-tuned with it (train.init_from a policy without it) starts as that
+policy and learns how much the gain should count; its output is scaled by GAIN_LOGIT_SCALE because Adam moves a
+weight by about the learning rate per step, and two features in [0, 1] would otherwise take thousands of
+updates to reach the hint prior's scale (3) that a 128-wide actor head reaches in tens.
+
 One set of parameters serves every agent of every environment: the batch
 dimension is (environments x agents). The GRU runs over the pose window only
 and keeps no state between steps. The input ablations zero the masked channels
@@ -31,8 +38,11 @@ from torch import nn
 from torch.distributions import Categorical
 
 from colmar.config import option
-from colmar.baselines.hints import GOAL_FEATURES
+from colmar.baselines.hints import GOAL_FEATURES, VIEW_GAIN_FEATURES
 from colmar.env.observations import GLOBAL_CHANNELS, LOCAL_CHANNELS, NUM_SPATIAL_CHANNELS, POSE_SIZE, TEAMMATE_CHANNEL
+
+
+GAIN_LOGIT_SCALE = 16.0
 
 
 @dataclass(frozen=True)
@@ -55,6 +65,9 @@ class PolicyConfig:
                                         "which of the frontier planner's top goal_candidates clusters each agent "
                                         "heads for whenever the planner replans; the planner drives there",
                           choices=("primitives", "frontier-goals"))
+    view_gains: bool = option(False, "each primitive's map-only view gain (the unknown cells its view's ray fan "
+                                     "passes, as the greedy planner counts them) as an extra input, scored per "
+                                     "primitive by a linear layer that starts at zero")
     goal_candidates: int = option(4, "candidate goals per decision (actions: frontier-goals)", low=2, high=16)
 
 
@@ -97,6 +110,10 @@ class ColmarPolicy(nn.Module):
         if self.hint_prior is not None:
             with torch.no_grad():
                 self.hint_prior.weight.copy_(config.hint_init * torch.eye(num_actions))
+        self.gain_score = nn.Linear(VIEW_GAIN_FEATURES, 1) if config.view_gains else None
+        if self.gain_score is not None:
+            nn.init.zeros_(self.gain_score.weight)
+            nn.init.zeros_(self.gain_score.bias)
         self.cls_token = nn.Parameter(torch.zeros(1, 1, config.hidden_size))
         self.modality_embedding = nn.Parameter(torch.zeros(1, 3, config.hidden_size))
         encoder_layer = nn.TransformerEncoderLayer(config.hidden_size, config.transformer_heads,
@@ -156,6 +173,11 @@ class ColmarPolicy(nn.Module):
         logits = self.actor(h)
         if self.hint_prior is not None:
             logits = logits + self.hint_prior(self._hint(observations))
+        if self.gain_score is not None:
+            if "view_gains" not in observations:
+                raise ValueError("policy.view_gains needs the 'view_gains' observation "
+                                 "(colmar.baselines.hints.PlannerHints)")
+            logits = logits + GAIN_LOGIT_SCALE * self.gain_score(observations["view_gains"]).squeeze(-1)
         if self.config.action_masking:
             if "action_mask" not in observations:
                 raise ValueError("policy.action_masking needs the env's action_mask observation (env.action_mask: true)")

@@ -179,12 +179,18 @@ class Trainer:
     def _init_weights(self, path: str) -> None:
         weights = ckpt.load_checkpoint(path)["learner"]["model"]
         own = self.learner.model.state_dict()
-        differ = sorted(set(own) ^ set(weights)) or [key for key in own if own[key].shape != weights[key].shape]
+        # A layer that starts at zero (policy.view_gains' scorer) may be new: the run then starts as that policy.
+        starts_at_zero = {key for key in own if key.startswith("gain_score.")} - set(weights)
+        differ = sorted((set(own) - starts_at_zero) ^ set(weights)) or \
+            [key for key in weights if own[key].shape != weights[key].shape]
         if differ:
             raise ColmarError(f"train.init_from {path}: its network differs from this run's at {differ[0]!r} "
                               f"({len(differ)} tensors differ); train with the policy settings it was trained with "
                               "(its config.yaml)")
-        self.learner.model.load_state_dict(weights)
+        self.learner.model.load_state_dict({**own, **weights})
+        if starts_at_zero:
+            print(f"train.init_from {path}: {', '.join(sorted(starts_at_zero))} not in it, kept at zero", file=sys.stderr,
+                  flush=True)
 
     def _save_checkpoint(self) -> Path:
         payload = {"learner": self.learner.state_dict(), "iteration": self.iteration, "env_steps": self.env_steps,
