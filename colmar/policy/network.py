@@ -20,8 +20,8 @@ With `view_gains` each primitive's map-only view gain (colmar.baselines.hints.vi
 cells its view's ray fan passes) is scored by one linear layer shared by the primitives and added to its logit.
 The layer starts at zero, so a policy fine-tuned with it (train.init_from a policy without it) starts as that
 policy and learns how much the gain should count; its output is scaled by GAIN_LOGIT_SCALE because Adam moves a
-weight by about the learning rate per step, and two features in [0, 1] would otherwise take thousands of
-updates to reach the hint prior's scale (3) that a 128-wide actor head reaches in tens.
+weight by at most about the learning rate per step: unscaled, two features in [0, 1] would need ~5,000 full
+steps (~600 updates at 3e-4, 8 minibatches each) to reach the hint prior's scale (3).
 
 One set of parameters serves every agent of every environment: the batch
 dimension is (environments x agents). The GRU runs over the pose window only
