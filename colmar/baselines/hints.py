@@ -90,9 +90,9 @@ def view_gain_features(env, fan: RayFan) -> np.ndarray:
     """(N, A, VIEW_GAIN_FEATURES) float32: per live agent and primitive, log1p(n) / 10 and n / max_a n (0 where
     every count is 0), n the distinct UNKNOWN cells the ray fan of the view after the primitive passes; from
     the team map only, each agent alone (no teammate's claims: all agents act at once)."""
-    state = env.team_map.occupancy.state
-    counts = np.array([[len(cells) for cells in fan.visible_unknown(state, candidate_poses(env, env.poses[index]))]
-                       for index in range(len(env.agents))], dtype=np.float64)
+    candidates = np.stack([candidate_poses(env, env.poses[index]) for index in range(len(env.agents))])
+    visible = fan.visible_unknown(env.team_map.occupancy.state, candidates.reshape(-1, candidates.shape[-1]))
+    counts = np.array([len(cells) for cells in visible], dtype=np.float64).reshape(candidates.shape[:2])
     largest = np.maximum(counts.max(axis=1, keepdims=True), 1.0)
     return np.clip(np.stack([np.log1p(counts) / 10.0, counts / largest], axis=-1), 0.0, 1.0).astype(np.float32)
 

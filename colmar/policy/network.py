@@ -133,6 +133,11 @@ class ColmarPolicy(nn.Module):
         self.critic = _init(nn.Linear(config.hidden_size, 1), 1.0)
         self.register_buffer("channel_mask", _channel_mask(config.inputs), persistent=False)
 
+    def zero_started_keys(self) -> set[str]:
+        """State-dict keys of the layers that start at zero (the view gains' scorer): a policy without them is this
+        policy with them at zero, so `train.init_from` may start from it."""
+        return {key for key in self.state_dict() if key.startswith("gain_score.")}
+
     def features(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         spatial = observations["spatial"]
         if spatial.dtype == torch.uint8:  # rollouts store [0, 1] channels as bytes

@@ -180,7 +180,7 @@ class Trainer:
         weights = ckpt.load_checkpoint(path)["learner"]["model"]
         own = self.learner.model.state_dict()
         # A layer that starts at zero (policy.view_gains' scorer) may be new: the run then starts as that policy.
-        starts_at_zero = {key for key in own if key.startswith("gain_score.")} - set(weights)
+        starts_at_zero = self.learner.model.zero_started_keys() - set(weights)
         differ = sorted((set(own) - starts_at_zero) ^ set(weights)) or \
             [key for key in weights if own[key].shape != weights[key].shape]
         if differ:

@@ -7,6 +7,7 @@ Run: .venv/bin/python docs/runs/colmar-t50-kickstart/fitted_chooser.py MAP_FEATU
 import json
 import sys
 from dataclasses import replace
+from functools import partial
 from multiprocessing import Pool
 
 import numpy as np
@@ -56,31 +57,18 @@ def _episode(args):
     return rollout.run_episode(make().name, [source], replace(EnvConfig(), num_agents=2, budget=budget), seed)
 
 
-class Frontier:
-    def __init__(self, fit):
-        self.fit = fit
-
-    def __call__(self):
-        return FrontierPolicy()
-
-
-class Fitted(Frontier):
-    def __call__(self):
-        return FittedChooser(self.fit)
-
-
 def main() -> None:
     fit = json.load(open(sys.argv[1]))["linear_fit"]
     scenes = parse_scene_specs(sys.argv[3] if len(sys.argv) > 3 else "procedural-eval:8")
     first = int(sys.argv[4]) if len(sys.argv) > 4 else 0
     budget = int(sys.argv[5]) if len(sys.argv) > 5 else 50
-    make = (Frontier if sys.argv[6:7] == ["frontier"] else Fitted)(fit)
+    make = FrontierPolicy if sys.argv[6:7] == ["frontier"] else partial(FittedChooser, fit)  # picklable makers
     jobs = [(make, source, seed, budget) for source in scenes[first:] for seed in range(3)]
     with Pool(2) as pool:
         rows = pool.map(_episode, jobs)
     with open(sys.argv[2], "w") as out:
         out.writelines(json.dumps(row) + "\n" for row in rows)
-    print(f"{type(make).__name__}: coverage {np.mean([row['coverage'] for row in rows]):.2f} over {len(rows)} episodes")
+    print(f"{rows[0]['method']}: coverage {np.mean([row['coverage'] for row in rows]):.2f} over {len(rows)} episodes")
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ A conditional-logit model and a small per-primitive MLP are fitted to the labels
 scored on the rest, against the hint's and the single counts' own agreement and per-step regret (oracle gain of
 the best valid primitive minus the chosen one's, coverage points).
 Run from the repository root: python docs/runs/colmar-t50-kickstart/map_features.py EPISODES OUT.json
-(two processes; ~2 s per agent-step pair on this machine's cores)."""
+(two processes; 100 episodes, 10,000 agent-steps, took 7.6 min on this machine's 2 cores)."""
 import json
 import sys
 import time
