@@ -28,6 +28,7 @@ def test_bench_rollout_reports_the_env_only_rate_and_where_a_worker_spends_its_t
                 "worker_over_env", "stages_ms", "reset_ms_median", "scene_first_use_ms_median"):
         assert key in payload
     assert payload["env_only_steps_per_s"] > 0 and payload["worker_over_env"] > 0
+    assert payload["same_work"] is True  # 1 and 2 workers timed on the same fragments (fixed weights)
     # a worker's CPU seconds per wall second: work was done, and no more than the machine's cores plus Ray's own
     assert all(0.05 < cores <= payload["cores_visible"] + 0.5 for cores in payload["worker_cores_used"].values())
     stages = payload["stages_ms"]

@@ -2,7 +2,13 @@
 env-only rate measured in the same run (same scenes, team, sensor and episode length, random actions,
 no policy, one core), where each worker's time goes per agent-step (colmar.stages), the learner
 update time, and object-store memory after 5 and after N iterations (a leak check of broadcast
-weights and fragments)."""
+weights and fragments).
+
+Every worker count collects with the same weights, the initial policy's, broadcast once: a policy that
+learned during the benchmark would move through its scenes differently (an explored map costs more to
+fuse and cast), so 1 and 2 workers would not be timed on the same work. With fixed weights worker 0 collects
+the very same fragments at every count (checked: `same_work`). The learner's update is timed on each
+collected batch; its weights are never broadcast."""
 
 from __future__ import annotations
 
@@ -75,43 +81,57 @@ def run_rollout_benchmark(args) -> int:
     from colmar.scenes.prepare import prepare_scenes
     from colmar.scenes.spec import parse_scene_specs
     from colmar.train.config import ExperimentConfig
-    from colmar.train.trainer import Trainer
+    from colmar.stages import fragment_stage_ms
+    from colmar.train.trainer import Trainer, batch_from_fragments
 
     if args.iterations <= WARMUP_ITERATIONS:
         raise ColmarError(f"--iterations {args.iterations}: the first {WARMUP_ITERATIONS} are warm-up, "
                           f"measure at least {WARMUP_ITERATIONS + 1}")
-    # The learner's update is timed on one thread; the run folder is thrown away.
+    # The learner's update is timed on one thread.
     overrides = [f"ppo.rollout_steps={args.steps}", f"train.slots_per_worker={args.slots}",
                  f"env.num_agents={args.agents}", "env.budget=64", "scenes.train=procedural-train:4",
                  "train.learner_threads=1", "tracking.wandb_mode=disabled", *args.overrides]
     base_config = load_config(ExperimentConfig, None, overrides)
     prepare_scenes(parse_scene_specs(base_config.scenes.train), base_config.env, workers=max(args.workers))
     connect(args.address, max(args.workers))
-    results, memory, stages, transfer_ms, cores_used = {}, {}, {}, {}, {}
+    results, memory, stages, transfer_ms, cores_used, own_rate = {}, {}, {}, {}, {}, {}
     update_seconds = []
+    worker_zero_actions = {}  # each count's worker-0 actions, to check every count collected the same work
     for count in args.workers:
         config = load_config(ExperimentConfig, None, [*overrides, f"train.workers={count}"])
         pool = RayWorkerPool(config)
-        collect_seconds, steps, stage_rows, wait_seconds, cores = [], 0, [], [], []
+        # Per measured iteration only what is reported: a kept fragment would pin its object-store copy.
+        collect_seconds, steps, stage_rows, waits, cores, own_rates = [], 0, [], [], [], []
         with tempfile.TemporaryDirectory(prefix="colmar-bench-") as run_dir:
-            # The trainer's own iteration (broadcast, collect, update), without its logging or checkpoints.
-            trainer = Trainer(config, Path(run_dir) / "run", pool=pool)
+            learner = Trainer(config, Path(run_dir) / "run", pool=pool).learner  # its run folder is thrown away
+            pool.broadcast(learner.get_weights(), 0)
+            actions = []
             for iteration in range(1, args.iterations + 1):
-                before = trainer.env_steps
-                row = trainer.iterate()
+                started = time.perf_counter()
+                collection = pool.collect(args.steps)
+                seconds = time.perf_counter() - started
+                fragments = collection.fragments
+                actions += [f.actions.copy() for f in fragments if f.worker_index == 0]
+                update = learner.update(batch_from_fragments(fragments, config.ppo))["update_seconds"]
                 if iteration > WARMUP_ITERATIONS:
-                    collect_seconds.append(row["collect_seconds"])
-                    steps += trainer.env_steps - before
-                    update_seconds.append(row["update_seconds"])
-                    stage_rows.append({k[len("stage_ms/"):]: v for k, v in row.items() if k.startswith("stage_ms/")})
-                    wait_seconds.append(row["wait_seconds"])
-                    cores.append(row["worker_cores_used"])
+                    collect_seconds.append(seconds)
+                    steps += sum(f.agent_steps for f in fragments)
+                    update_seconds.append(update)
+                    stage_rows.append(fragment_stage_ms(fragments))
+                    waits.append(max(0.0, seconds - max(f.collect_seconds for f in fragments)))
+                    cores.append(float(np.mean([f.cores_used for f in fragments])))
+                    own_rates += [f.agent_steps / f.collect_seconds for f in fragments]
+                del collection, fragments
                 if count == max(args.workers) and iteration in (5, args.iterations):
                     memory[iteration] = object_store_mb()
+        worker_zero_actions[count] = np.concatenate(actions)
         results[count] = steps / sum(collect_seconds)
         # Every measured iteration has the same agent-steps: the mean of per-iteration ms is the overall ms.
-        stages[count] = {name: float(np.mean([r[name] for r in stage_rows])) for name in stage_rows[0]}
-        transfer_ms[count] = 1000.0 * sum(wait_seconds) / steps * count  # per agent-step of one worker
+        names = sorted(set().union(*stage_rows))
+        stages[count] = {name: float(np.mean([row.get(name, 0.0) for row in stage_rows])) for name in names}
+        # beyond the slowest worker's own collection: broadcast, scheduling, transfer (per agent-step of one worker)
+        transfer_ms[count] = 1000.0 * sum(waits) / steps * count
+        own_rate[count] = float(np.mean(own_rates))
         cores_used[count] = float(np.mean(cores))
         pool.close()
     ray.shutdown()
@@ -122,25 +142,28 @@ def run_rollout_benchmark(args) -> int:
 
     base, top = min(args.workers), max(args.workers)
     speedup = results[top] / results[base]
+    same_work = all(np.array_equal(worker_zero_actions[base], actions) for actions in worker_zero_actions.values())
     stages_ms = {name: round(ms, 3) for name, ms in stages[base].items()}
     stages_ms["transfer_and_wait"] = round(transfer_ms[base], 3)
     payload = {"env_steps_per_s": {str(k): round(v, 2) for k, v in results.items()},
                "speedup": round(speedup, 3), "learner_update_s": round(float(np.median(update_seconds)), 4),
                "env_only_steps_per_s": round(env_only, 2), "worker_over_env": round(results[base] / env_only, 3),
                "worker_cores_used": {str(k): round(v, 2) for k, v in cores_used.items()},
-               "stages_ms": stages_ms, "reset_ms_median": round(env_alone["reset_ms"], 2),
+               "worker_own_steps_per_s": {str(k): round(v, 2) for k, v in own_rate.items()},
+               "stages_ms": stages_ms, "same_work": same_work, "reset_ms_median": round(env_alone["reset_ms"], 2),
                "scene_first_use_ms_median": round(env_alone["first_use_ms"], 2),
                "object_store_mb_5": memory.get(5), f"object_store_mb_{args.iterations}": memory.get(args.iterations),
                "object_store_mb_50": memory.get(args.iterations) if args.iterations == 50 else None,
                "iterations": args.iterations, "steps": args.steps, "slots": args.slots, "agents": args.agents,
                **machine_description()}
-    rows = [(f"{k} worker(s)", f"{v:8.1f} agent-steps/s (collection only; {cores_used[k]:.2f} cores used per worker)")
-            for k, v in results.items()]
+    rows = [(f"{k} worker(s)", f"{v:8.1f} agent-steps/s (collection only; each worker {own_rate[k]:.1f} on its own "
+                               f"clock, {cores_used[k]:.2f} cores used)") for k, v in results.items()]
     rows += [("env only (1 core)", f"{env_only:8.1f} agent-steps/s (random actions, no policy)"),
              ("reset, scene in memory", f"{env_alone['reset_ms']:8.1f} ms (median of 20; target <= 50)"),
              ("scene first use", f"{env_alone['first_use_ms']:8.1f} ms (median; from the disk cache)"),
              ("worker / env only", f"{results[base] / env_only:.2f} ({base} worker; target >= 0.85)"),
              ("speedup", f"{speedup:.2f}x ({top} over {base}; target >= 1.85)"),
+             ("same work", f"{same_work} (worker 0 took the same actions at every worker count)"),
              ("learner update", f"{payload['learner_update_s'] * 1000:.0f} ms / iteration (median)"),
              ("object store", f"{memory.get(5)} MiB after 5, {memory.get(args.iterations)} MiB after "
                               f"{args.iterations} iterations ({top} workers)")]
