@@ -90,6 +90,11 @@ class Fragment:
     def agent_steps(self) -> int:
         return int(self.actions.size)
 
+    @property
+    def steps_per_s(self) -> float:
+        """Agent-steps per second on the worker's own clock (its collection alone, no transfer or wait)."""
+        return self.agent_steps / self.collect_seconds
+
 
 class RolloutCollector:
     def __init__(self, config: ExperimentConfig, worker_index: int = 0):

@@ -117,6 +117,11 @@ def batch_from_fragments(fragments: list[Fragment], ppo: PPOConfig) -> RolloutBa
                                         ppo.gamma, ppo.gae_lambda, teacher_actions)
 
 
+def barrier_wait_seconds(fragments: list[Fragment], collect_seconds: float) -> float:
+    """Seconds of a collection beyond the slowest worker's own: broadcast, scheduling, transfer."""
+    return max(0.0, collect_seconds - max(f.collect_seconds for f in fragments))
+
+
 def _mean(values) -> float | None:
     values = [v for v in values if v is not None and np.isfinite(v)]
     return float(np.mean(values)) if values else None
@@ -219,8 +224,7 @@ class Trainer:
             **stats,
             "env_steps_per_s": steps / collect_seconds if collect_seconds > 0 else 0.0,
             "collect_seconds": collect_seconds, "iteration_seconds": iteration_seconds,
-            # beyond the slowest worker's own collection: broadcast, scheduling, transfer
-            "wait_seconds": max(0.0, collect_seconds - max(f.collect_seconds for f in fragments)),
+            "wait_seconds": barrier_wait_seconds(fragments, collect_seconds),
             "fragments": len(fragments), "stale_fragments": stale, "time": time.time(),
         }
         if "hint" in fragments[0].observations:  # policy.hint: how often the sampled action was the planner's
@@ -236,7 +240,7 @@ class Trainer:
             metrics["reward_deviation"] = self.config.teacher.deviation_weight * float(gains.mean())
             metrics["deviation_gain_mean"] = float(gains[~followed].mean()) if (~followed).any() else None
         for fragment in fragments:
-            metrics[f"worker_{fragment.worker_index}_env_steps_per_s"] = fragment.agent_steps / fragment.collect_seconds
+            metrics[f"worker_{fragment.worker_index}_env_steps_per_s"] = fragment.steps_per_s
         metrics["worker_cores_used"] = float(np.mean([f.cores_used for f in fragments]))
         metrics.update({f"stage_ms/{name}": ms for name, ms in fragment_stage_ms(fragments).items()})
         if collection.events:

@@ -82,7 +82,7 @@ def run_rollout_benchmark(args) -> int:
     from colmar.scenes.spec import parse_scene_specs
     from colmar.train.config import ExperimentConfig
     from colmar.stages import fragment_stage_ms
-    from colmar.train.trainer import Trainer, batch_from_fragments
+    from colmar.train.trainer import Trainer, barrier_wait_seconds, batch_from_fragments
 
     if args.iterations <= WARMUP_ITERATIONS:
         raise ColmarError(f"--iterations {args.iterations}: the first {WARMUP_ITERATIONS} are warm-up, "
@@ -118,9 +118,9 @@ def run_rollout_benchmark(args) -> int:
                     steps += sum(f.agent_steps for f in fragments)
                     update_seconds.append(update)
                     stage_rows.append(fragment_stage_ms(fragments))
-                    waits.append(max(0.0, seconds - max(f.collect_seconds for f in fragments)))
+                    waits.append(barrier_wait_seconds(fragments, seconds))
                     cores.append(float(np.mean([f.cores_used for f in fragments])))
-                    own_rates += [f.agent_steps / f.collect_seconds for f in fragments]
+                    own_rates += [f.steps_per_s for f in fragments]
                 del collection, fragments
                 if count == max(args.workers) and iteration in (5, args.iterations):
                     memory[iteration] = object_store_mb()
@@ -129,8 +129,7 @@ def run_rollout_benchmark(args) -> int:
         # Every measured iteration has the same agent-steps: the mean of per-iteration ms is the overall ms.
         names = sorted(set().union(*stage_rows))
         stages[count] = {name: float(np.mean([row.get(name, 0.0) for row in stage_rows])) for name in names}
-        # beyond the slowest worker's own collection: broadcast, scheduling, transfer (per agent-step of one worker)
-        transfer_ms[count] = 1000.0 * sum(waits) / steps * count
+        transfer_ms[count] = 1000.0 * sum(waits) / steps * count  # per agent-step of one worker
         own_rate[count] = float(np.mean(own_rates))
         cores_used[count] = float(np.mean(cores))
         pool.close()
