@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import psutil
 import pytest
 
 from colmar.app.cli import main
@@ -66,6 +67,38 @@ def test_bench_train_reports_end_to_end_over_env_only(capsys):
     assert payload["train_steps_per_s"] > 0 and payload["env_only_steps_per_s"] > 0
     assert payload["train_over_env"] == round(payload["train_steps_per_s"] / payload["env_only_steps_per_s"], 3) or \
         abs(payload["train_over_env"] - payload["train_steps_per_s"] / payload["env_only_steps_per_s"]) < 0.01
+    # the baseline brackets the training: the mean of the env-only rate before and after it
+    assert payload["env_only_steps_per_s"] == pytest.approx(
+        (payload["env_only_before_steps_per_s"] + payload["env_only_after_steps_per_s"]) / 2, abs=0.01)
+    # where the cores went while it trained: the roles account for the machine's cores, and the worker's and
+    # the learner's shares are each real work (each is near a full core while it runs, the two alternate in sync)
+    cores = payload["cores_used"]
+    assert set(cores) == {"rollout_workers", "trainer", "ray", "other", "steal", "idle"}
+    assert sum(cores.values()) == pytest.approx(psutil.cpu_count(), rel=0.15)
+    assert cores["rollout_workers"] > 0.2 and cores["trainer"] > 0.05
+    assert payload["worker_steps_per_core_s"] == pytest.approx(payload["train_steps_per_s"] / cores["rollout_workers"],
+                                                               rel=0.02)
+
+
+def test_core_use_sampler_counts_a_busy_child_process_and_the_idle_machine():
+    import subprocess
+    import sys
+    import time
+
+    from colmar.app.bench.cores import CoreUseSampler
+
+    with CoreUseSampler(period_s=0.05, rescan_s=0.1) as sampler:
+        spin = subprocess.Popen([sys.executable, "-c", "import time\nend = time.time() + 1.5\nwhile time.time() < end: pass"])
+        time.sleep(0.5)
+        start = time.time()
+        time.sleep(0.8)
+        end = time.time()
+        spin.wait()
+    cores = sampler.cores_between(start, end)
+    assert cores["ray"] == pytest.approx(1.0, abs=0.25)  # a child of this process that is not a rollout worker
+    assert cores["trainer"] < 0.2  # this process slept
+    with pytest.raises(ValueError, match="no core-use samples span"):
+        sampler.cores_between(end, end + 60)
 
 
 def _threads_seen() -> dict:
