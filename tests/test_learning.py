@@ -77,6 +77,15 @@ def test_async_mode_learns_too(tmp_path):
         ray.shutdown()
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(1500)
+def test_a_bfloat16_update_learns_too(tmp_path):
+    """ppo.autocast: bfloat16 (issue 15: the update ~30 % cheaper on one thread): the same samples, the same
+    verdict."""
+    trained_beats_untrained(load_config(ExperimentConfig, CONFIG, [*OVERRIDES, "ppo.autocast=bfloat16"]),
+                            tmp_path / "run")
+
+
 @pytest.mark.slow  # 3 min; the teacher's loss and its resume are in test_ppo / test_train, pure PPO learns below
 @pytest.mark.timeout(1500)
 def test_teacher_assisted_run_beats_the_untrained_policy(tmp_path):

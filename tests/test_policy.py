@@ -112,3 +112,19 @@ def test_goal_actions_score_the_valid_candidates_and_start_near_the_planners_cho
     del obs["goal_features"]
     with pytest.raises(ValueError, match="'goal_features'"):
         model(obs)
+
+
+def test_under_bfloat16_autocast_the_trunk_runs_in_bfloat16_and_the_heads_in_float32():
+    """ppo.autocast: the update's forward may run in bfloat16, but log-probabilities near -2 would then be
+    resolved to 1/64; the heads (and so PPO's ratio) stay float32."""
+    torch.manual_seed(0)
+    model = ColmarPolicy(PolicyConfig(**SMALL), 32, 8, 10).eval()
+    obs = observations()
+    logits32, values32 = model(obs)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        assert model.cnn(obs["spatial"]).dtype == torch.bfloat16
+        logits, values = model(obs)
+    assert logits.dtype == values.dtype == torch.float32
+    torch.testing.assert_close(logits, logits32, atol=0.05, rtol=0.05)
+    torch.testing.assert_close(values, values32, atol=0.05, rtol=0.05)
+    assert not torch.equal(logits, logits32)

@@ -494,3 +494,32 @@ def test_learner_on_cuda_matches_cpu_and_checkpoints_to_cpu():
     resumed = make_learner(seed=1)
     resumed.load_state_dict(gpu.state_dict())  # a GPU learner's checkpoint resumes on the CPU
     assert torch.allclose(flat_params(resumed.model), flat_params(gpu.model).cpu())
+
+
+def test_a_bfloat16_autocast_update_tracks_the_float32_one():
+    """ppo.autocast: bfloat16 on the COLMAR policy: the same statistics to within bfloat16's precision, weights
+    moved the same way and kept in float32, and not the same bits (it did run in bfloat16)."""
+    import copy
+
+    from colmar.policy import ColmarPolicy, PolicyConfig
+    from tests.test_policy import SMALL, observations
+
+    torch.manual_seed(0)
+    model = ColmarPolicy(PolicyConfig(**SMALL), 32, 8, 10)
+    obs = observations(64)
+    with torch.no_grad():
+        logits, values = model(obs)
+        distribution = Categorical(logits=logits)
+        actions = distribution.sample()
+        logprobs = distribution.log_prob(actions)
+    batch = RolloutBatch(obs, actions, logprobs, values, torch.randn(64), values + torch.randn(64))
+    start = flat_params(model)
+    runs = {}
+    for autocast in ("none", "bfloat16"):
+        learner = Learner(copy.deepcopy(model), PPOConfig(lr=1e-3, autocast=autocast), seed=0)
+        runs[autocast] = learner.update(batch), flat_params(learner.model)
+    (float32, weights32), (bfloat16, weights16) = runs["none"], runs["bfloat16"]
+    assert weights16.dtype == torch.float32 and not torch.equal(weights16, weights32)
+    for key in ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction"):
+        assert bfloat16[key] == pytest.approx(float32[key], rel=0.1, abs=2e-3), key
+    assert torch.nn.functional.cosine_similarity(weights16 - start, weights32 - start, dim=0) > 0.9

@@ -194,9 +194,12 @@ class ColmarPolicy(nn.Module):
         return self.critic(h).squeeze(-1)
 
     def forward(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        """Logits (B, A) and values (B,)."""
+        """Logits (B, A) and values (B,), float32 even when the trunk runs under autocast (ppo.autocast): in
+        bfloat16 a log-probability near -2 would be resolved to 1/64 and PPO's ratio would carry that noise."""
         h = self.features(observations)
-        return self.policy_logits(h, observations), self.value(h)
+        with torch.autocast(h.device.type, enabled=False):
+            h = h.float()
+            return self.policy_logits(h, observations), self.value(h)
 
     def evaluate(self, observations, actions: torch.Tensor):
         """Log-probabilities of `actions`, entropies and values: what the PPO loss needs."""

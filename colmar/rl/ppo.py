@@ -247,6 +247,11 @@ class PPOConfig:
     target_kl: float | None = option(None, "stop an update's epochs once an epoch's mean approx-KL exceeds this "
                                            "(null: never)")
     anneal_lr: bool = option(False, "decay the learning rate linearly to 0 over the Learner's total_updates")
+    autocast: str = option("none", "the update's forward and backward under torch.autocast in this dtype "
+                                   "(bfloat16: faster on CPUs with AVX512-BF16 or AMX; the model keeps what must "
+                                   "stay float32, ColmarPolicy its heads, so log-probabilities and the loss are "
+                                   "float32); the rollout side always acts in float32",
+                           choices=("none", "bfloat16"))
 
 
 class ActorCritic(Protocol):
@@ -383,9 +388,9 @@ class Learner:
             for idx in torch.tensor_split(permutation, cfg.num_minibatches):
                 mb = batch.minibatch(idx, self.device)
                 if mb.teacher_actions is None:
-                    new_logprobs, entropy, new_values = self.model.evaluate(mb.obs, mb.actions)
+                    new_logprobs, entropy, new_values = self._evaluate(mb.obs, mb.actions)
                 else:  # one forward for the behaviour's and the teacher's actions
-                    both, entropy, new_values = self.model.evaluate(mb.obs, torch.stack([mb.actions, mb.teacher_actions]))
+                    both, entropy, new_values = self._evaluate(mb.obs, torch.stack([mb.actions, mb.teacher_actions]))
                     new_logprobs, teacher_logprobs = both
                 loss, stats = ppo_loss(new_logprobs, mb.logprobs, mb.advantages, new_values, mb.returns, entropy,
                                        cfg.clip_coef, cfg.vf_coef, cfg.ent_coef, old_values=mb.values,
@@ -427,13 +432,18 @@ class Learner:
         result["update_seconds"] = time.perf_counter() - start  # after the host sync above: honest on CUDA
         return result
 
+    def _evaluate(self, obs: Observation, actions: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """model.evaluate under ppo.autocast (the backward runs outside it, as torch.autocast asks)."""
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.config.autocast == "bfloat16"):
+            return self.model.evaluate(obs, actions)
+
     @torch.no_grad()
     def _logprobs(self, batch: RolloutBatch) -> Tensor:
         """(M,) log-probabilities of the batch's actions under the current weights, on the CPU."""
         parts = []
         for idx in torch.tensor_split(torch.arange(len(batch)), self.config.num_minibatches):
             mb = batch.minibatch(idx, self.device)
-            parts.append(self.model.evaluate(mb.obs, mb.actions)[0].cpu())
+            parts.append(self._evaluate(mb.obs, mb.actions)[0].cpu())
         return torch.cat(parts)
 
     def _snapshot(self) -> dict[str, Any]:
