@@ -247,10 +247,11 @@ class PPOConfig:
     target_kl: float | None = option(None, "stop an update's epochs once an epoch's mean approx-KL exceeds this "
                                            "(null: never)")
     anneal_lr: bool = option(False, "decay the learning rate linearly to 0 over the Learner's total_updates")
-    autocast: str = option("none", "the update's forward and backward under torch.autocast in this dtype "
-                                   "(bfloat16: faster on CPUs with AVX512-BF16 or AMX; the model keeps what must "
-                                   "stay float32, ColmarPolicy its heads, so log-probabilities and the loss are "
-                                   "float32); the rollout side always acts in float32",
+    autocast: str = option("none", "the update's forward under torch.autocast in this dtype (bfloat16: faster "
+                                   "on CPUs with AVX512-BF16 or AMX; the model keeps what must stay float32, "
+                                   "ColmarPolicy its heads, so log-probabilities and the loss are float32); the "
+                                   "rollout side always acts in float32, and RLlib's learner "
+                                   "(colmar.integrations.rllib) in its own precision",
                            choices=("none", "bfloat16"))
 
 
