@@ -1,4 +1,4 @@
-"""Figures: the paper's training-dynamics figure from a run's metrics.jsonl."""
+"""Figures: the paper's training-dynamics figure from a run's metrics.jsonl (or several runs' overlaid)."""
 
 from __future__ import annotations
 
@@ -45,28 +45,38 @@ def running_mean(values: np.ndarray, window: int) -> np.ndarray:
     return out
 
 
-def plot_training(run_dir: str | Path, out: str | Path | None = None, window: int = 10) -> Path:
+def plot_training(run_dirs: str | Path | list[str | Path], out: str | Path | None = None, window: int = 10) -> Path:
+    """The training-dynamics figure of one run (each update in grey, its running mean), or of several runs
+    overlaid (each run's running mean in its own colour, labelled by its folder's name): e.g. a recipe change
+    against its control on the same seed. `out` defaults to the (first) run's figures/training_dynamics.png."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = read_metrics(run_dir)
-    iterations = np.array([row["iteration"] for row in rows])
-    panels = PANELS + (TEACHER_PANELS if any("teacher_prob" in row for row in rows) else ()) + \
-        (GOAL_PANELS if any("goal_own_choice_rate" in row for row in rows) else ())
+    run_dirs = [run_dirs] if isinstance(run_dirs, (str, Path)) else list(run_dirs)
+    runs = [(Path(run_dir), read_metrics(run_dir)) for run_dir in run_dirs]
+    every = [row for _, rows in runs for row in rows]
+    panels = PANELS + (TEACHER_PANELS if any("teacher_prob" in row for row in every) else ()) + \
+        (GOAL_PANELS if any("goal_own_choice_rate" in row for row in every) else ())
     figure, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4))
     for axis, (key, title) in zip(axes, panels):
-        values = np.array([np.nan if row.get(key) is None else row[key] for row in rows], dtype=float)
-        axis.plot(iterations, values, color="0.7", lw=1, label="per update")
-        axis.plot(iterations, running_mean(values, window), color="C0", lw=2, label=f"running mean ({window})")
+        for index, (run_dir, rows) in enumerate(runs):
+            iterations = np.array([row["iteration"] for row in rows])
+            values = np.array([np.nan if row.get(key) is None else row[key] for row in rows], dtype=float)
+            if len(runs) == 1:
+                axis.plot(iterations, values, color="0.7", lw=1, label="per update")
+                label = f"running mean ({window})"
+            else:
+                label = f"{run_dir.name} (running mean, {window})"
+            axis.plot(iterations, running_mean(values, window), color=f"C{index}", lw=2, label=label)
         axis.set_title(title)
         axis.set_xlabel("PPO update")
         axis.ticklabel_format(axis="y", useOffset=False)  # an offset text ("+1.2") would sit on the title
         axis.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     figure.tight_layout()
-    out = Path(out) if out else Path(run_dir) / "figures" / "training_dynamics.png"
+    out = Path(out) if out else runs[0][0] / "figures" / "training_dynamics.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=120)
     plt.close(figure)

@@ -20,6 +20,7 @@ from tests.wandb_records import history_rows, read_records, run_files
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 CI = CONFIGS / "ci.yaml"
+DOCS_RUNS = Path(__file__).resolve().parents[1] / "docs" / "runs"
 
 
 def ci_config(*overrides):
@@ -508,3 +509,18 @@ def test_a_goal_policys_teacher_is_the_gt_goal_chooser_on_its_own_candidates(tmp
     rows = Trainer(ci_config("policy.actions=frontier-goals", "teacher.method=oracle", "train.iterations=1"),
                    tmp_path / "kickstarted").run(show_progress=False)
     assert 0 < rows[0]["teacher_prob"] <= 1 and rows[0]["distill_weight"] == 1.0
+
+
+def test_colmar_plot_overlays_several_runs_one_colour_each(tmp_path, capsys):
+    import matplotlib.pyplot as plt
+
+    runs = [str(DOCS_RUNS / name) for name in ("autocast-float32-150", "autocast-bfloat16-150")]
+    out = tmp_path / "pair.png"
+    assert main(["plot", *runs, "--out", str(out)]) == 0
+    pixels = plt.imread(out)[..., :3]
+    for colour in ((0.12, 0.47, 0.71), (1.0, 0.50, 0.05)):  # matplotlib's C0 and C1: one curve per run
+        assert (np.abs(pixels - colour).max(-1) < 0.05).sum() > 500, colour
+    own_figure = DOCS_RUNS / "autocast-float32-150" / "figures" / "training_dynamics.png"
+    before = own_figure.read_bytes()
+    assert main(["plot", *runs]) == 2  # several runs: the figure is no one run's, so --out is asked for
+    assert "need --out" in capsys.readouterr().err and own_figure.read_bytes() == before

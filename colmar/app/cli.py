@@ -180,9 +180,12 @@ def build_parser() -> argparse.ArgumentParser:
     config.add_argument("overrides", nargs="*", metavar="key.path=value")
     config.set_defaults(handler=_config)
 
-    plot = commands.add_parser("plot", help="training-dynamics figure of a run (PNG)")
-    plot.add_argument("run_dir", help="a run directory with metrics.jsonl")
-    plot.add_argument("--out", default=None, help="PNG path (default: RUN_DIR/figures/training_dynamics.png)")
+    plot = commands.add_parser("plot", help="training-dynamics figure of a run, or of several overlaid (PNG)",
+                               epilog="example: colmar plot runs/a runs/b --out a-vs-b.png")
+    plot.add_argument("run_dir", nargs="+", help="run directories with metrics.jsonl; several are drawn "
+                                                 "on the same axes, one colour each")
+    plot.add_argument("--out", default=None, help="PNG path (default: the first RUN_DIR's "
+                                                  "figures/training_dynamics.png)")
     plot.set_defaults(handler=_plot)
 
     rollout = commands.add_parser(
@@ -590,6 +593,8 @@ def _config(args) -> int:
 def _plot(args) -> int:
     from colmar.plots import plot_training
 
+    if len(args.run_dir) > 1 and args.out is None:
+        raise ColmarError(f"plot: {len(args.run_dir)} runs overlaid need --out PNG (the figure is no one run's)")
     print(f"wrote {plot_training(args.run_dir, args.out)}")
     return 0
 
