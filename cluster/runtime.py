@@ -6,14 +6,11 @@ iteration the trainer puts the new weights in the object store with one
 from shared memory. A worker that dies mid-iteration is restarted by Ray; its
 fragment is dropped (or re-collected), the iteration completes with the others,
 and the restarted worker picks up the current weights with its next call.
-In async mode (`gather`, `keep_collecting`) a worker that delivers starts its next fragment at once, during
-the learner's update too, as long as the lag bound lets a coming gather use it.
 """
 
 from __future__ import annotations
 
 import os
-import threading
 import time
 
 import ray
@@ -69,8 +66,6 @@ class RayWorkerPool:
         self._node_id = ray.get_runtime_context().get_node_id()
         self._weights_ref = None
         self._in_flight: dict = {}  # async mode: object ref of each worker's running collection -> worker index
-        self._arrived: list = []  # async mode: fragments taken during the learner's update, for the next gather
-        self._events: list = []  # async mode: events met while taking them, for the next gather's Collection
         self._submitted: dict = {}  # object ref of each running collection -> when it was submitted (monotonic)
         self._killed: set = set()  # refs of collections whose worker was killed as hung
         self._starting = set(range(self.size))  # workers whose constructor may still run (see _submit)
@@ -102,25 +97,20 @@ class RayWorkerPool:
         self._submitted[ref] = None if index in self._starting else time.monotonic()
         return ref
 
-    def _next_done(self, pending: dict, events: list, deadline: float | None = None):
-        """The first of `pending` (object ref -> worker index) to finish, or None once time.monotonic() passes
-        `deadline`. A worker alive but silent for train.worker_timeout_s is killed (Ray restarts it), so its
-        ref then ends with a worker failure."""
+    def _next_done(self, pending: dict, events: list):
+        """The first of `pending` (object ref -> worker index) to finish. A worker alive but silent for
+        train.worker_timeout_s is killed (Ray restarts it), so its ref then ends with a worker failure."""
         timeout = self.config.train.worker_timeout_s
         while True:
             watched = [self._submitted[ref] for ref in pending
                        if ref not in self._killed and self._submitted[ref] is not None]
             wait_s = max(0.0, min(watched) + timeout - time.monotonic()) if timeout and watched else None
-            if deadline is not None:
-                wait_s = max(0.0, min(deadline - time.monotonic(), wait_s if wait_s is not None else float("inf")))
             done, _ = ray.wait(list(pending), num_returns=1, timeout=wait_s)
             if done:
                 self._submitted.pop(done[0], None)
                 self._killed.discard(done[0])
                 self._starting.discard(pending[done[0]])
                 return done[0]
-            if deadline is not None and time.monotonic() >= deadline:
-                return None
             for ref, index in pending.items():
                 submitted = self._submitted[ref]
                 if ref not in self._killed and submitted is not None and time.monotonic() - submitted >= timeout:
@@ -149,54 +139,30 @@ class RayWorkerPool:
         fragments.sort(key=lambda fragment: fragment.worker_index)  # arrival order must not change the batch
         return Collection(fragments, events)
 
-    def _take(self, done, steps: int, events: list):
-        """The fragment of a finished collection (None when its worker failed: the event is logged and the
-        restarted worker awaited); that worker starts its next one at once, with the latest broadcast weights."""
-        index = self._in_flight.pop(done)
-        fragment = None
-        try:
-            fragment = ray.get(done)
-        except WORKER_FAILURES as error:
-            self._check_cluster()
-            events.append({"event": "worker_failed", "worker": index, "error": type(error).__name__,
-                           "time": time.time(), "action": "recollect"})
-            self._starting.add(index)
-            self._wait_until_restarted(index)
-        self._in_flight[self._submit(index, steps)] = index
-        return fragment
-
     def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
         busy = set(self._in_flight.values())
         for index in range(len(self.workers)):
-            if index not in busy:  # idle since it delivered during the last update (see keep_collecting)
+            if index not in busy:
                 self._in_flight[self._submit(index, steps)] = index
-        events, self._events = self._events, []
-        fragments, stale = [], 0
+        fragments, events, stale = [], [], 0
         while len(fragments) < count:
-            if self._arrived:  # delivered during the last update
-                fragment = self._arrived.pop(0)
+            done = self._next_done(self._in_flight, events)
+            index = self._in_flight.pop(done)
+            try:
+                fragment = ray.get(done)
+            except WORKER_FAILURES as error:
+                self._check_cluster()
+                events.append({"event": "worker_failed", "worker": index, "error": type(error).__name__,
+                               "time": time.time(), "action": "recollect"})
+                self._starting.add(index)
+                self._wait_until_restarted(index)
             else:
-                fragment = self._take(self._next_done(self._in_flight, events), steps, events)
-            if fragment is None:
-                continue
-            if fragment.policy_version < oldest_version:
-                stale += 1
-            else:
-                fragments.append(fragment)
+                if fragment.policy_version < oldest_version:
+                    stale += 1
+                else:
+                    fragments.append(fragment)
+            self._in_flight[self._submit(index, steps)] = index  # on at once, with the latest weights
         return Collection(fragments, events, stale)
-
-    def keep_collecting(self, steps: int, capacity: int, thread: threading.Thread, poll_s: float = 0.02) -> None:
-        """While `thread` runs (the learner's update), take each fragment as it arrives and start that worker's
-        next one at once, as long as fewer than `capacity` fragments are kept or in flight (the next gathers
-        can use that many before the lag bound makes one stale). Beyond that a delivered fragment stays where
-        it is and its worker idles until the next gather starts it with the new weights."""
-        while thread.is_alive() and self._in_flight and len(self._arrived) + len(self._in_flight) < capacity:
-            done = self._next_done(self._in_flight, self._events, deadline=time.monotonic() + poll_s)
-            if done is not None:
-                fragment = self._take(done, steps, self._events)
-                if fragment is not None:
-                    self._arrived.append(fragment)
-        thread.join()
 
     def _wait_until_restarted(self, index: int, timeout_s: float = 300.0) -> None:
         # Calls to a restarting actor fail fast with ActorUnavailableError; poll until it answers.
@@ -237,4 +203,4 @@ class RayWorkerPool:
                 pass
         self.workers = []
         self._weights_ref = None
-        self._in_flight, self._arrived = {}, []
+        self._in_flight = {}

@@ -298,50 +298,6 @@ def test_async_mode_bounds_the_policy_lag_and_counts_dropped_fragments(local_ray
         assert sum(row["stale_fragments"] for row in rows[1:]) >= 2
 
 
-class SubmissionLog(RayWorkerPool):
-    """Notes when each collection was submitted."""
-
-    def __init__(self, config):
-        super().__init__(config)
-        self.submitted = []
-
-    def _submit(self, index, steps):
-        self.submitted.append(time.monotonic())
-        return super()._submit(index, steps)
-
-
-@pytest.mark.parametrize("lag", [1, 2])
-def test_async_workers_collect_during_the_update_where_the_lag_bound_can_use_it(local_ray, tmp_path, monkeypatch, lag):
-    """Async mode, the update slowed to 1.5 s, fragments of well under a second, 2 workers, 2 fragments per
-    update. With a lag bound of 2 a worker that delivers mid-update starts its next fragment then (the gather
-    after next can still take it); with a bound of 1 it would be stale by then, so it waits for the next gather
-    and starts with the new weights. Either way the bound holds and nothing is dropped."""
-    from colmar.rl import Learner
-
-    updates = []
-    real_update = Learner.update
-
-    def slow_update(self, *args, **kwargs):
-        started = time.monotonic()
-        stats = real_update(self, *args, **kwargs)
-        time.sleep(1.5)
-        updates.append((started, time.monotonic()))
-        return stats
-
-    monkeypatch.setattr(Learner, "update", slow_update)
-    config = ci_config("train.mode=async", f"train.max_policy_lag={lag}", "train.iterations=4")
-    pool = SubmissionLog(config)
-    Trainer(config, tmp_path / "run", pool=pool).run(show_progress=False)
-    during = [t for t in pool.submitted if any(start + 0.1 < t < end for start, end in updates)]
-    if lag == 2:
-        assert len(during) >= 2, (pool.submitted, updates)
-    else:
-        assert during == [], (pool.submitted, updates)
-    rows = read_metrics(tmp_path / "run")
-    assert all(row["fragments"] == 2 and row["policy_lag_max"] <= lag for row in rows)
-    assert sum(row["stale_fragments"] for row in rows) == 0
-
-
 class InterruptedRayPool(RayWorkerPool):
     """Interrupted on its third collection, as a trainer stopped with Ctrl-C."""
 

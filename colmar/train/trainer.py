@@ -1,7 +1,5 @@
-"""The PPO loop: broadcast -> collect -> update -> log -> checkpoint.
+"""The synchronized PPO loop: broadcast -> collect -> update -> log -> checkpoint.
 
-train.mode: sync is the paper's synchronized PPO; async gathers the first fragments to arrive (within
-train.max_policy_lag) and runs the update on a thread of its own while the pool keeps its workers collecting.
 The same loop runs every mode; only the worker pool differs. `LocalWorkers`
 collects in the trainer's own process (`--workers 0`); the Ray pool in
 `cluster/` hosts rollout-worker actors. The learner never sees which.
@@ -20,7 +18,6 @@ import json
 import os
 import secrets
 import sys
-import threading
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -63,10 +60,6 @@ class WorkerPool(Protocol):
         """Async mode: the first `count` fragments of policy version >= oldest_version to arrive; every worker
         that delivers starts its next fragment at once with the latest broadcast weights."""
 
-    def keep_collecting(self, steps: int, capacity: int, thread: threading.Thread) -> None:
-        """Async mode, while `thread` (the learner's update) runs: workers that deliver start their next fragment
-        at once while fewer than `capacity` fragments are kept or in flight; returns when `thread` has ended."""
-
     def states(self) -> list[dict]:
         """Every worker's collector state (RolloutCollector.state), in worker order: saved with a checkpoint."""
 
@@ -92,9 +85,6 @@ class LocalWorkers:
 
     def gather(self, steps: int, count: int, oldest_version: int) -> Collection:
         return Collection([self.collector.collect(steps) for _ in range(count)])  # one process: never stale
-
-    def keep_collecting(self, steps: int, capacity: int, thread: threading.Thread) -> None:
-        thread.join()  # one process: collecting beside the update would only share its core
 
     def states(self) -> list[dict]:
         return [self.collector.state()]
@@ -300,11 +290,9 @@ class Trainer:
                               + (f" ({', '.join(failures)}; see the workers' logs)" if failures else
                                  f" ({stale} stale)"))
         distill_weight = self.config.teacher.weight_at(self.iteration)
-        batch = batch_from_fragments(fresh, self.ppo)
-        if self.config.train.mode == "async":
-            stats = self._update_while_collecting(batch, distill_weight)
-        else:
-            stats = self.learner.update(batch, distill_weight)
+        # Async fragments may come from older weights: decoupled PPO clips around the current policy.
+        stats = self.learner.update(batch_from_fragments(fresh, self.ppo), distill_weight,
+                                    decoupled=self.config.train.mode == "async")
         if self.config.teacher.method != "none":
             stats["distill_weight"] = distill_weight
         lags = [version - f.policy_version for f in fresh]
@@ -313,31 +301,6 @@ class Trainer:
         self.iteration += 1
         self.env_steps += sum(f.agent_steps for f in fresh)
         return self._summarise(collection, stats, collect_seconds, time.perf_counter() - started, stale)
-
-    def _update_while_collecting(self, batch: RolloutBatch, distill_weight: float) -> dict:
-        """Async mode: the update on a thread of its own (torch's kernels release the GIL) while this one keeps
-        the workers collecting (pool.keep_collecting), so a worker that delivers during the update need not wait
-        for the next gather: it starts at once where its fragment can still be used within train.max_policy_lag
-        (the next max_policy_lag gathers take `workers` fragments each). Fragments may come from older weights:
-        decoupled PPO clips around the current policy."""
-        outcome = {}
-
-        def update() -> None:
-            try:
-                outcome["stats"] = self.learner.update(batch, distill_weight, decoupled=True)
-            except BaseException as error:  # noqa: BLE001 - raised again on the trainer's thread
-                outcome["error"] = error
-
-        thread = threading.Thread(target=update, name="colmar-learner-update", daemon=True)
-        thread.start()
-        try:
-            self.pool.keep_collecting(self.ppo.rollout_steps,
-                                      max(1, self.config.train.workers) * self.config.train.max_policy_lag, thread)
-        finally:
-            thread.join()
-        if "error" in outcome:
-            raise outcome["error"]
-        return outcome["stats"]
 
     def _restore_collectors(self) -> None:
         """A resumed run's workers continue their episodes, seeds and sampling streams where they stopped."""
