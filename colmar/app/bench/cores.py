@@ -1,11 +1,13 @@
 """Where a machine's cores go during a benchmark: CPU seconds per wall second of this process (the trainer:
 its learner, its loop, Ray's driver threads), its rollout-worker actors, the rest of its process tree (Ray's
-own daemons: GCS, raylet, agents), everything else on the machine, and idle.
+own daemons: GCS, raylet, agents), everything else on the machine, time a virtual machine's host gave other
+guests (steal), and idle.
 
 A thread samples cumulative CPU times every `period_s`; `cores_between(t0, t1)` reads a window afterwards,
 interpolated to its ends, so the window can be chosen once the run has logged its iterations. The tree is
 re-read every `rescan_s` (a restarted worker is a new process); between rescans a sample reads one stat file
-per known process, so sampling costs the trainer well under 1 % of a core."""
+per known process: with 21 processes a sample took 0.5 ms and a rescan 3.3 ms of CPU, so sampling costs the
+trainer ~0.4 % of a core."""
 
 from __future__ import annotations
 
