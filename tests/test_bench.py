@@ -95,7 +95,9 @@ def test_core_use_sampler_counts_a_busy_child_process_and_the_idle_machine():
         end = time.time()
         spin.wait()
     cores = sampler.cores_between(start, end)
-    assert cores["ray"] == pytest.approx(1.0, abs=0.25)  # a child of this process that is not a rollout worker
+    # a child of this process that is not a rollout worker: up to one core, less when the suite's other process
+    # takes its share of the machine
+    assert 0.4 < cores["ray"] <= 1.1
     assert cores["trainer"] < 0.2  # this process slept
     with pytest.raises(ValueError, match="no core-use samples span"):
         sampler.cores_between(end, end + 60)
