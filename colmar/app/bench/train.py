@@ -70,7 +70,7 @@ def run_train_benchmark(args) -> int:
             per_core = train_rate / cores["rollout_workers"]
             payload.update(worker_steps_per_core_s=round(per_core, 2), worker_core_over_env=round(per_core / env_only, 3))
             rows.append(("per worker core-s", f"{per_core:8.1f} agent-steps ({per_core / env_only:.2f} x env only: "
-                                              "the policy forward, packing, and a learning policy's steps costing more than random ones)"))
+                                              "the policy forward, packing, the workers sharing the machine)"))
     if rllib is not None:
         payload.update(rllib_steps_per_s=round(rllib, 2), train_over_rllib=round(train_rate / rllib, 3))
         rows[1:1] = [("RLlib PPO", f"{rllib:8.1f} agent-steps/s end to end (same config, iterations "
