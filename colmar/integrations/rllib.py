@@ -139,8 +139,7 @@ def ppo_config(experiment: ExperimentConfig) -> PPOConfig:
     register()
     ppo, train = experiment.ppo, experiment.train
     as_dict = {"experiment": to_dict(experiment)}
-    env_runners = max(train.workers, 1)
-    agent_steps = env_runners * train.slots_per_worker * ppo.rollout_steps * experiment.env.num_agents
+    agent_steps = experiment.agent_steps_per_update()
     return (
         PPOConfig()
         .environment(ENV_NAME, env_config=as_dict)

@@ -125,3 +125,8 @@ class ExperimentConfig:
     evaluation: EvaluationConfig = section(EvaluationConfig, "the jobs the trainer submits to the evaluation "
                                                              "service every train.eval_every iterations")
     tracking: TrackingConfig = section(TrackingConfig, "Weights & Biases")
+
+    def agent_steps_per_update(self) -> int:
+        """Agent-steps one sync update learns from: each worker's (--workers 0: the one collector's) slots x
+        agents x rollout_steps."""
+        return max(1, self.train.workers) * self.train.slots_per_worker * self.env.num_agents * self.ppo.rollout_steps

@@ -35,9 +35,7 @@ def run_train_benchmark(args) -> int:
     prepare_training_scenes(config, show_progress=False)
     # The machine's speed drifts by 10-20 % within minutes (docs/results.md): the env-only rate is measured
     # before and after the training, on half the training's agent-steps each, and their mean is the baseline.
-    train = config.train
-    measured_steps = (max(1, train.workers) * train.slots_per_worker * config.env.num_agents * config.ppo.rollout_steps
-                      * (args.iterations - WARMUP_ITERATIONS))
+    measured_steps = config.agent_steps_per_update() * (args.iterations - WARMUP_ITERATIONS)
     env_before = in_fresh_single_core_process(env_only_rate, config, measured_steps // 2)["steps_per_s"]
     with tempfile.TemporaryDirectory(prefix="colmar-bench-train-") as run_dir, CoreUseSampler() as core_use:
         Trainer(config, run_dir, pool=make_pool(config, args.address)).run(show_progress=False)
