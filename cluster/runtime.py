@@ -1,4 +1,4 @@
-"""Rollout-worker actors and the pool the trainer drives (DESIGN.md, Distributed runtime).
+"""The pool of rollout-worker actors (cluster/worker.py) the trainer drives (DESIGN.md, Distributed runtime).
 
 Each `RolloutWorker` is a restartable Ray actor hosting S scene slots. Once per
 iteration the trainer puts the new weights in the object store with one
@@ -10,48 +10,19 @@ and the restarted worker picks up the current weights with its next call.
 
 from __future__ import annotations
 
-import os
 import time
 
 import ray
 from ray.exceptions import ActorDiedError, ActorUnavailableError, RayActorError
 
-from cluster.affinity import claim_cores
 from cluster.session import connect, connection_error
+from cluster.worker import RolloutWorker
 from colmar.config import to_dict
 from colmar.errors import ClusterLost
 from colmar.train.config import ExperimentConfig
 from colmar.train.trainer import Collection
 
 WORKER_FAILURES = (RayActorError, ActorDiedError, ActorUnavailableError)
-
-
-@ray.remote(max_restarts=-1, max_task_retries=0)
-class RolloutWorker:
-    def __init__(self, config: dict, worker_index: int):
-        # The cores first: Open3D sizes its thread pool from them when it is imported (cluster/affinity.py),
-        # so nothing that imports it is a global this class's pickled methods would pull in before this line.
-        self.cores = claim_cores(config["train"]["worker_cpus"]) if config["train"]["pin_workers"] else []
-        from colmar.config import from_dict
-        from colmar.train.config import ExperimentConfig
-        from colmar.train.rollouts import RolloutCollector
-
-        self.collector = RolloutCollector(from_dict(ExperimentConfig, config), worker_index)
-
-    def collect(self, weights, version: int, steps: int):
-        if version != self.collector.policy_version:
-            self.collector.set_weights(weights, version)
-        return self.collector.collect(steps)
-
-    def state(self) -> dict:
-        return self.collector.state()
-
-    def restore(self, state: dict) -> None:
-        self.collector.restore(state)
-
-    def where(self) -> dict:
-        context = ray.get_runtime_context()
-        return {"node_id": context.get_node_id(), "pid": os.getpid(), "cores": self.cores}
 
 
 class RayWorkerPool:

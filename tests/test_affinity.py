@@ -54,3 +54,11 @@ def test_claimants_get_distinct_cores_until_none_is_free_and_a_dead_ones_core_is
     assert claimed == claims[0]
     for process in [again, *holders[1:]]:
         release(process)
+
+
+def test_the_worker_module_and_the_configs_load_no_open3d_before_the_worker_claims_its_core():
+    """Ray imports cluster.worker (and the config it is built from) in the worker before the actor's
+    __init__ claims a core: Open3D loaded then would size its thread pool for every core."""
+    probe = "import sys, cluster.worker, colmar.train.config; print('open3d' in sys.modules)"
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert loaded.stdout.strip() == "False"
