@@ -284,16 +284,36 @@ def test_ctrl_c_stops_a_ray_training_promptly_with_one_line(tmp_path):
     print(json.dumps({"fault": "ctrl-c", "exit_s": round(seconds, 1)}))
 
 
+class CountingRayPool(RayWorkerPool):
+    """Counts the collections it hands to workers and those still running when it closes."""
+
+    submitted = 0
+    in_flight_at_close = 0
+
+    def _submit(self, index, steps):
+        self.submitted += 1
+        return super()._submit(index, steps)
+
+    def close(self):
+        self.in_flight_at_close = len(self._in_flight)
+        super().close()
+
+
 # lag 0 (what was collected during an update is dropped and collected again) runs under the slow marker
 @pytest.mark.parametrize("lag", [1, pytest.param(0, marks=pytest.mark.slow)])
 def test_async_mode_bounds_the_policy_lag_and_counts_dropped_fragments(local_ray, tmp_path, lag):
     config = ci_config("train.mode=async", f"train.max_policy_lag={lag}", "train.iterations=4")
-    Trainer(config, tmp_path / "run", pool=RayWorkerPool(config)).run(show_progress=False)
+    pool = CountingRayPool(config)
+    Trainer(config, tmp_path / "run", pool=pool).run(show_progress=False)
     rows = read_metrics(tmp_path / "run")
     assert [row["iteration"] for row in rows] == [1, 2, 3, 4]
     assert all(row["fragments"] == 2 and row["policy_lag_max"] <= lag for row in rows)
-    if lag:  # workers collect on during the update: from the second iteration on, with weights one update old
-        assert all(row["policy_lag_max"] == 1 for row in rows[1:]) and sum(r["stale_fragments"] for r in rows) == 0
+    # Every fragment a worker was asked for was learned from, dropped and counted, or still running at the end
+    # (no timing assumed: a slow worker may legitimately deliver a fragment past the bound).
+    used_or_dropped = sum(row["fragments"] + row["stale_fragments"] for row in rows)
+    assert pool.submitted == used_or_dropped + pool.in_flight_at_close
+    if lag:  # workers collect on during the update: iteration 2 starts with fragments of the first weights
+        assert rows[1]["policy_lag_max"] == 1
     else:  # what was collected during an update is one update old: dropped, counted, collected again
         assert sum(row["stale_fragments"] for row in rows[1:]) >= 2
 

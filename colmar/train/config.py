@@ -30,6 +30,10 @@ class TrainConfig:
     torch_threads: int = option(1, "torch threads of each rollout worker's policy forward", low=1, high=256)
     learner_threads: int = option(0, "torch threads of the learner's update in the trainer process (0: one per "
                                      "core; in sync mode the workers wait during the update)", low=0, high=256)
+    cpu_slice_ms: float = option(50.0, "CPU time slice asked for the rollout workers' and the learner's threads "
+                                       "(Linux 6.12+, colmar/scheduling.py): where the learner shares a core with "
+                                       "a worker, longer turns mean fewer preemptions and cache refills; 0: the "
+                                       "kernel's own (1.4 ms on 2 cores)", low=0.0, high=100.0)
     checkpoint_every: int = option(10, "write a checkpoint every N iterations (and at the end)", low=1)
     keep_checkpoints: int = option(3, "keep the last K checkpoints", low=1)
     on_worker_failure: str = option("drop", "a dead worker's fragment is dropped or re-collected",

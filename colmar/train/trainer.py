@@ -32,6 +32,7 @@ from colmar.config import save_config, to_dict
 from colmar.env.reconstruction import REWARD_TERMS
 from colmar.errors import ClusterLost, ColmarError, ConfigError
 from colmar.rl import Learner, PPOConfig, RolloutBatch
+from colmar.scheduling import request_cpu_slice
 from colmar.stages import fragment_stage_ms
 from colmar.train import checkpoint as ckpt
 from colmar.train.config import ExperimentConfig
@@ -133,6 +134,7 @@ class Trainer:
         self.config, self.run_dir = config, Path(run_dir)
         self.ppo = config.ppo
         torch.set_num_threads(config.train.learner_threads or len(os.sched_getaffinity(0)))
+        request_cpu_slice(config.train.cpu_slice_ms)  # the learner's turns beside a worker on its core
         torch.manual_seed(config.train.seed)
         np.random.seed(config.train.seed)
         self.device = resolve_device(config.train.device)
