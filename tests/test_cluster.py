@@ -82,7 +82,8 @@ def test_two_node_cluster_runs_workers_on_both_nodes(tmp_path):
 
 
 class KillDuringCollection(RayWorkerPool):
-    """Kills worker 1 in the middle of iteration 2's collection, by the given method."""
+    """Kills worker 1 in the middle of iteration 2's collection, by the given method; before iteration 6's
+    collection waits until Ray has it back (a restart under the suite's load may take longer than 4 iterations)."""
 
     def __init__(self, config, method):
         super().__init__(config)
@@ -97,6 +98,8 @@ class KillDuringCollection(RayWorkerPool):
             else:  # a hard exit inside the actor process, 0.5 s into the collection
                 ray.get(victim.__ray_call__.remote(
                     lambda actor: threading.Timer(0.5, os._exit, (1,)).start() or True))
+        if self.calls == 6:
+            self._wait_until_restarted(1)
         return super().collect(steps)
 
 
@@ -312,6 +315,10 @@ def test_async_mode_bounds_the_policy_lag_and_counts_dropped_fragments(local_ray
     # (no timing assumed: a slow worker may legitimately deliver a fragment past the bound).
     used_or_dropped = sum(row["fragments"] + row["stale_fragments"] for row in rows)
     assert pool.submitted == used_or_dropped + pool.in_flight_at_close
+    # The progress line's rate: async fragments cost the whole iteration (their wait may be ~0 s), not the wait.
+    for before, row in zip(rows, rows[1:]):
+        steps = row["env_steps"] - before["env_steps"]
+        assert row["env_steps_per_s"] == pytest.approx(steps / row["iteration_seconds"])
     if lag:  # workers collect on during the update: iteration 2 starts with fragments of the first weights
         assert rows[1]["policy_lag_max"] == 1
     else:  # what was collected during an update is one update old: dropped, counted, collected again

@@ -214,6 +214,9 @@ class Trainer:
         for fragment in fragments:
             self.episodes.extend(fragment.episodes)
         terms = np.concatenate([f.reward_terms.reshape(-1, len(REWARD_TERMS)) for f in fragments])
+        # Async fragments were mostly collected during the last update, so the wait for them may be ~0 s: what
+        # they cost is the whole iteration's time.
+        rate_seconds = iteration_seconds if self.config.train.mode == "async" else collect_seconds
         metrics = {
             "iteration": self.iteration, "env_steps": self.env_steps,
             "episode_reward_mean": _mean(e["episode_reward"] for e in self.episodes),
@@ -224,7 +227,7 @@ class Trainer:
             "frontier_ratio_mean": float(np.mean(np.concatenate([f.frontier_ratio.ravel() for f in fragments]))),
             "map_quality_mean": float(np.mean(np.concatenate([f.coverage.ravel() for f in fragments]))),
             **stats,
-            "env_steps_per_s": steps / collect_seconds if collect_seconds > 0 else 0.0,
+            "env_steps_per_s": steps / rate_seconds if rate_seconds > 0 else 0.0,
             "collect_seconds": collect_seconds, "iteration_seconds": iteration_seconds,
             "wait_seconds": barrier_wait_seconds(fragments, collect_seconds),
             "fragments": len(fragments), "stale_fragments": stale, "time": time.time(),
