@@ -5,8 +5,10 @@ time-shares a core between a worker and the learner in short turns (its base sli
 the worker is preempted ~125 times a second and refills its caches each time. A fair task may ask for a longer
 slice with sched_setattr (a SCHED_OTHER task's `sched_runtime`, which the kernel clamps to 0.1-100 ms): each
 still gets its fair share of the core, in fewer, longer turns. At 50 ms a worker sharing its core with a
-learner is preempted ~12 times a second and collects ~8 % more per CPU-second (docs/results.md, issue 15).
-Kernels before 6.12 accept and ignore the request, which the read-back shows. No privilege is needed.
+learner, and nothing else, is preempted ~11 times a second and collects ~8 % more per CPU-second; inside
+`colmar train` other threads (Ray's, the learner moving between cores) still preempt the workers ~100-200
+times a second, and the end-to-end gain measured, ~2.5 %, is within the machine's noise (docs/results.md,
+issue 15). Kernels before 6.12 accept and ignore the request, which the read-back shows. No privilege needed.
 """
 
 from __future__ import annotations
@@ -50,7 +52,8 @@ def request_cpu_slice(milliseconds: float) -> float | None:
             continue
         attr = _SchedAttr(size=ctypes.sizeof(_SchedAttr), sched_policy=0, sched_nice=nice,
                           sched_runtime=int(milliseconds * 1e6))
-        if _thread_slice_ms(libc, get_call, thread_id) is not None:  # only fair-scheduled threads (not SCHED_BATCH…)
+        # only fair-scheduled threads: setting SCHED_OTHER would move a SCHED_BATCH or SCHED_IDLE one
+        if _thread_slice_ms(libc, get_call, thread_id) is not None:
             libc.syscall(set_call, thread_id, ctypes.byref(attr), 0)
     taken = _thread_slice_ms(libc, get_call, 0)
     return taken or None

@@ -207,7 +207,7 @@ class ColmarPolicy(nn.Module):
         distribution = Categorical(logits=logits)
         return distribution.log_prob(actions), distribution.entropy(), values
 
-    @torch.inference_mode()  # not only no_grad: no version counters either, ~7 % of a rollout forward at batch 8
+    @torch.inference_mode()  # not only no_grad: no version counters either, -8 % on a rollout forward at batch 8
     def act(self, observations, generator: torch.Generator | None = None, greedy: bool = False):
         """Sampled (or greedy) actions, their log-probabilities and the values, for a rollout step."""
         logits, values = self(observations)
