@@ -46,14 +46,15 @@ def request_cpu_slice(milliseconds: float) -> float | None:
     libc = ctypes.CDLL(None, use_errno=True)
     for thread in os.listdir("/proc/self/task"):
         thread_id = int(thread)
+        # only fair-scheduled threads: setting SCHED_OTHER would move a SCHED_BATCH or SCHED_IDLE one
+        if _thread_slice_ms(libc, get_call, thread_id) is None:
+            continue
         try:  # the thread's nice stays as it is: sched_setattr sets both
             nice = os.getpriority(os.PRIO_PROCESS, thread_id)
         except OSError:  # the thread ended meanwhile
             continue
         attr = _SchedAttr(size=ctypes.sizeof(_SchedAttr), sched_policy=0, sched_nice=nice,
                           sched_runtime=int(milliseconds * 1e6))
-        # only fair-scheduled threads: setting SCHED_OTHER would move a SCHED_BATCH or SCHED_IDLE one
-        if _thread_slice_ms(libc, get_call, thread_id) is not None:
-            libc.syscall(set_call, thread_id, ctypes.byref(attr), 0)
+        libc.syscall(set_call, thread_id, ctypes.byref(attr), 0)
     taken = _thread_slice_ms(libc, get_call, 0)
     return taken or None

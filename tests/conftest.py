@@ -39,6 +39,19 @@ def _isolated_cache(tmp_path_factory):
 
 
 @pytest.fixture
+def local_ray(tmp_path_factory):
+    """A local Ray whose workers claim their cores among themselves (cluster/affinity.py), not against a
+    training that may run beside the tests."""
+    import ray
+
+    core_locks = tmp_path_factory.mktemp("core-locks")
+    ray.init(address="local", num_cpus=2, include_dashboard=False, namespace="colmar",
+             runtime_env={"env_vars": {"COLMAR_CORE_LOCK_DIR": str(core_locks)}})
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture
 def another_ray():
     """A second, unrelated Ray on this machine for the test's length (someone's own driver, a trainer's
     private Ray): code that finds Ray by looking around, not by an address it was given, must not pick it."""

@@ -36,17 +36,6 @@ def read_metrics(run_dir):
     return [json.loads(line) for line in (Path(run_dir) / "metrics.jsonl").read_text().splitlines()]
 
 
-@pytest.fixture
-def local_ray(tmp_path_factory):
-    """A local Ray whose workers claim their cores among themselves (cluster/affinity.py), not against a
-    training that may run beside the tests."""
-    core_locks = tmp_path_factory.mktemp("core-locks")
-    ray.init(address="local", num_cpus=2, include_dashboard=False, namespace="colmar",
-             runtime_env={"env_vars": {"COLMAR_CORE_LOCK_DIR": str(core_locks)}})
-    yield
-    ray.shutdown()
-
-
 def test_local_two_worker_training_writes_checkpoints_and_metrics(local_ray, tmp_path):
     config = ci_config()
     pool = RayWorkerPool(config)

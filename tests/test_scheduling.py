@@ -22,31 +22,43 @@ def _kernel_at_least(major: int, minor: int) -> bool:
 eevdf_slices = pytest.mark.skipif(not _kernel_at_least(6, 12) or platform.machine() not in ("x86_64", "aarch64"),
                                   reason="a fair task's own slice needs Linux 6.12+ (x86_64 or aarch64)")
 
+
+def thread_slice_ns(pid: int, thread_id: int | str) -> int:
+    """The slice the kernel runs a thread with, as /proc says (`se.slice`, nanoseconds)."""
+    for line in Path(f"/proc/{pid}/task/{thread_id}/sched").read_text().splitlines():
+        if line.startswith("se.slice"):
+            return int(line.split(":")[1])
+    raise AssertionError(f"/proc/{pid}/task/{thread_id}/sched has no se.slice")
+
+
+# Asks for argv[1] ms between starting one thread and another, then holds all three until stdin closes.
 PROBE = """
 import json, sys, threading
 from colmar.scheduling import request_cpu_slice
 
-def slice_ns(thread_id):
-    for line in open(f"/proc/self/task/{thread_id}/sched"):
-        if line.startswith("se.slice"):
-            return int(line.split(":")[1])
-
-before = threading.Thread(target=threading.Event().wait, daemon=True)  # a thread the process had already
+hold = threading.Event()
+before = threading.Thread(target=hold.wait, daemon=True)
 before.start()
 taken = request_cpu_slice(float(sys.argv[1]))
-seen = {}
-after = threading.Thread(target=lambda: seen.update(after=slice_ns(threading.get_native_id())))
+after = threading.Thread(target=hold.wait, daemon=True)
 after.start()
-after.join()
-print(json.dumps({"taken": taken, "main": slice_ns(threading.get_native_id()), "before": slice_ns(before.native_id),
-                  **seen}))
+print(json.dumps({"taken": taken, "main": threading.get_native_id(), "before": before.native_id,
+                  "after": after.native_id}), flush=True)
+sys.stdin.read()
 """
 
 
 def probe(milliseconds: float) -> dict:
-    result = subprocess.run([sys.executable, "-c", PROBE, str(milliseconds)], cwd=REPO, capture_output=True,
-                            text=True, check=True)
-    return json.loads(result.stdout)
+    """What the probe's request returned and each of its threads' slice in nanoseconds."""
+    process = subprocess.Popen([sys.executable, "-c", PROBE, str(milliseconds)], cwd=REPO, stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, text=True)
+    try:
+        reported = json.loads(process.stdout.readline())
+        return {"taken": reported.pop("taken"),
+                **{name: thread_slice_ns(process.pid, thread) for name, thread in reported.items()}}
+    finally:
+        process.stdin.close()
+        process.wait(timeout=30)
 
 
 @eevdf_slices
@@ -55,26 +67,19 @@ def test_every_thread_runs_with_the_slice_asked_for_and_threads_started_later_in
     assert default["taken"] is None and default["main"] == default["before"] == default["after"]
     asked = probe(20)
     assert asked["taken"] == 20.0
-    assert asked["main"] == asked["before"] == asked["after"] == 20_000_000  # nanoseconds, as /proc says
+    assert asked["main"] == asked["before"] == asked["after"] == 20_000_000
     assert default["main"] != 20_000_000
 
 
 @eevdf_slices
-def test_ray_workers_run_with_the_configured_slice(tmp_path):
-    import ray
-
+def test_ray_workers_run_with_the_configured_slice(local_ray):
     from cluster.runtime import RayWorkerPool
     from tests.test_cluster import ci_config
 
-    ray.init(address="local", num_cpus=2, include_dashboard=False, namespace="colmar",
-             runtime_env={"env_vars": {"COLMAR_CORE_LOCK_DIR": str(tmp_path)}})
+    pool = RayWorkerPool(ci_config("train.cpu_slice_ms=30"))
     try:
-        pool = RayWorkerPool(ci_config("train.cpu_slice_ms=30"))
         for where in pool.locations():
-            threads = os.listdir(f"/proc/{where['pid']}/task")
-            slices = {Path(f"/proc/{where['pid']}/task/{t}/sched").read_text().split("se.slice")[1].split()[1]
-                      for t in threads}
-            assert where["cpu_slice_ms"] == 30.0 and slices == {"30000000"}, (where, slices)
-        pool.close()
+            slices = {thread_slice_ns(where["pid"], thread) for thread in os.listdir(f"/proc/{where['pid']}/task")}
+            assert where["cpu_slice_ms"] == 30.0 and slices == {30_000_000}, (where, slices)
     finally:
-        ray.shutdown()
+        pool.close()
